@@ -1,0 +1,35 @@
+"""Errors that granmix raises on purpose.
+
+Every error a user can cause by input is an :class:`InputError` that names the field, the value
+and the allowed range, so that the CLI can print it as one line without a traceback.
+"""
+
+from __future__ import annotations
+
+
+class GranmixError(Exception):
+    """Base class of the errors granmix raises on purpose (the CLI prints them as one line)."""
+
+
+class InputError(GranmixError, ValueError):
+    """Bad user input: names the field, the value given and what is allowed.
+
+    Parameters
+    ----------
+    field : str
+        Dotted name of the offending field (``"phase[1].diameter"``).
+    value : object
+        The value that was given.
+    allowed : str
+        The allowed range or set, in words (``"> 0 m"``, ``"(0, 1]"``).
+    """
+
+    def __init__(self, field: str, value: object, allowed: str):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field}: got {value!r}, allowed {allowed}")
+
+
+class InstabilityError(GranmixError, RuntimeError):
+    """A simulation became unstable (NaN, runaway overlap); the message carries the diagnosis."""
