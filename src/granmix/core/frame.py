@@ -167,8 +167,16 @@ class Contacts:
 class Frame:
     """One instant of a system: time, box, particles, contacts and named wall data.
 
-    ``walls`` maps names to small arrays, e.g. ``"top_y"`` (plate height [m]),
-    ``"top_force"`` (3,) total force on the top plate [N], ``"bottom_force"`` (3,).
+    ``walls`` maps names to small float arrays. Conventions for the plane-shear cell:
+
+    - ``"bottom_y"``, ``"top_y"``: mean centre height of the particles of the plate layer that
+      faces the flow [m] (the reference for the wall exclusion zone of coarse graining);
+    - ``"bottom_force"``, ``"top_force"``: (3,) total contact force exerted on the plate by the
+      flowing grains [N] (so the confining pressure is ``-top_force[1] / (Lx Lz)``);
+    - ``"top_velocity"``: (3,) velocity of the rigid top plate [m/s].
+
+    Planar (flat) walls may add ``"<name>_position"`` and ``"<name>_force"``.
+    A Lees-Edwards frame has no walls; its shear state is in ``box``.
     """
 
     time: float
