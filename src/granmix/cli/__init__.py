@@ -1,1 +1,1 @@
-"""granmix.cli"""
+"""Command-line interface (typer). Orchestrates only: every computation lives in a lower layer."""

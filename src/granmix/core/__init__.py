@@ -3,7 +3,7 @@
 This package imports nothing from the rest of granmix.
 """
 
-from granmix.core.errors import GranmixError, InstabilityError, InputError
+from granmix.core.errors import GranmixError, InputError, InstabilityError
 from granmix.core.frame import Box, Contacts, Frame, Particles
 
 __all__ = [

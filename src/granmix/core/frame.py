@@ -11,9 +11,9 @@ x and z. A Lees-Edwards box is periodic in y too, with the image at ``y + Ly`` s
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
@@ -111,7 +111,8 @@ class Particles:
         n = len(self.id)
         for name in ("phase", "radius", "mass", "position", "velocity", "omega", "frozen"):
             if len(getattr(self, name)) != n:
-                raise ValueError(f"particles.{name} has {len(getattr(self, name))} rows, id has {n}")
+                rows = len(getattr(self, name))
+                raise ValueError(f"particles.{name} has {rows} rows, id has {n}")
 
     def __len__(self) -> int:
         return len(self.id)

@@ -66,7 +66,8 @@ class Phase:
 
     def __post_init__(self):
         label = f"phase[{self.name}]" if self.name else "phase"
-        object.__setattr__(self, "diameter", check_positive(f"{label}.diameter", self.diameter, "m"))
+        object.__setattr__(self, "diameter", check_positive(f"{label}.diameter", self.diameter,
+                                                            "m"))
         object.__setattr__(self, "density", check_positive(f"{label}.density", self.density,
                                                            "kg/m^3"))
         object.__setattr__(self, "friction", check_range(f"{label}.friction", self.friction,
