@@ -1,0 +1,180 @@
+"""The run config of one shear-cell experiment (``granmix run CONFIG.toml``), by pydantic.
+
+Every field carries its unit and range; unknown keys are refused (``extra="forbid"``). Lengths of
+the cell are in units of D43, times of the protocol in units of the inertial time
+t_p = D43 sqrt(rho_s / P) or in shear strain, so that one config fits any grain size. A run
+writes its resolved config (every default filled in) into ``run.json``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from granmix.config.errors import format_validation_error
+from granmix.config.mixture import ConfigFileError, MixtureConfig, read_toml
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_default=True)
+
+
+class CellConfig(_Section):
+    """Geometry (SPEC.md section 4)."""
+
+    kind: Literal["plane_shear", "lees_edwards"] = "plane_shear"
+    length_x: float = Field(10.0, ge=3.0, le=1000.0, description="Lx [D43]")
+    length_z: float = Field(10.0, ge=3.0, le=1000.0, description="Lz [D43]")
+    bed_height: float = Field(20.0, ge=4.0, le=5000.0,
+                              description="distance between the plates' grain layers [D43]")
+    plate_layers: Literal[1, 2] = Field(1, description="frozen grain layers per plate")
+    plate_grains: Literal["mixture", "d_max"] = "mixture"
+    gravity: Literal["none", "vertical", "slope"] = "none"
+    g: float = Field(9.81, ge=0.0, le=1000.0, description="gravitational acceleration [m/s^2]")
+    slope_angle: float = Field(60.0, gt=0.0, lt=90.0,
+                               description="tilt of g from -y towards +x [deg]")
+    initial_solid_fraction: float = Field(0.30, gt=0.0, le=0.74,
+                                          description="of the loose random packing [-]")
+
+    @model_validator(mode="after")
+    def _lees_edwards_has_no_gravity(self):
+        if self.kind == "lees_edwards" and self.gravity != "none":
+            raise ValueError("a Lees-Edwards cell has no walls: gravity must be 'none'")
+        return self
+
+
+class StateConfig(_Section):
+    """State point: confining pressure and either the top-plate speed or a target I."""
+
+    pressure: float = Field(2000.0, gt=0.0, le=1e9, allow_inf_nan=False,
+                            description="confining pressure P [Pa]")
+    top_speed: float | None = Field(None, gt=0.0, le=1e3, description="plate speed V [m/s]")
+    inertial_number: float | None = Field(None, gt=0.0, le=10.0,
+                                          description="target I = V/H D43 / sqrt(P/rho_s) [-]")
+
+    @model_validator(mode="after")
+    def _one_drive(self):
+        if (self.top_speed is None) == (self.inertial_number is None):
+            raise ValueError("give exactly one of top_speed [m/s] or inertial_number [-]")
+        return self
+
+
+class ProtocolConfig(_Section):
+    """Compaction, ramp, steady-state detection (SPEC.md section 4)."""
+
+    compaction_time: float = Field(60.0, gt=0.0, le=1e6,
+                                   description="compaction under P, shear off [t_p]")
+    ramp_strain: float = Field(0.2, ge=0.0, le=100.0,
+                               description="linear ramp of V from 0 [strain]")
+    steady_window_strain: float = Field(1.0, gt=0.0, le=100.0,
+                                        description="window of the drift criterion [strain]")
+    steady_rel_tol: float = Field(0.05, gt=0.0, le=1.0,
+                                  description="allowed half-window drift [-]")
+    max_transient_strain: float = Field(10.0, gt=0.0, le=1e4,
+                                        description="give up waiting for steady state [strain]")
+
+
+class SamplingConfig(_Section):
+    """Snapshots: an interval and a window, each in time [s] or in strain (one of each)."""
+
+    interval_strain: float | None = Field(None, gt=0.0, le=100.0)
+    interval_time: float | None = Field(None, gt=0.0, le=1e4, description="[s]")
+    window_strain: float | None = Field(None, gt=0.0, le=1e4)
+    window_time: float | None = Field(None, gt=0.0, le=1e6, description="[s]")
+
+    @model_validator(mode="after")
+    def _defaults_and_exclusive(self):
+        if self.interval_strain is not None and self.interval_time is not None:
+            raise ValueError("give interval_strain or interval_time, not both")
+        if self.window_strain is not None and self.window_time is not None:
+            raise ValueError("give window_strain or window_time, not both")
+        if self.interval_strain is None and self.interval_time is None:
+            self.interval_strain = 0.05
+        if self.window_strain is None and self.window_time is None:
+            self.window_strain = 2.0
+        return self
+
+
+class ContactConfig(_Section):
+    """Contact law (SPEC.md section 3; MFIX-DEM defaults)."""
+
+    normal: Literal["hooke", "hertz"] = "hooke"
+    history: Literal["mfix", "projected"] = "mfix"
+    clamp_normal: bool = False
+    kt_factor: float = Field(2.0 / 7.0, gt=0.0, le=10.0, description="k_t / k_n [-]")
+    etat_factor: float = Field(0.5, ge=0.0, le=10.0, description="eta_t / eta_n [-]")
+    mew_r: float = Field(0.0, ge=0.0, le=1.0, description="rolling resistance length [m]")
+    friction_rule: Literal["mean", "min", "geometric"] = "mean"
+    restitution: float | None = Field(None, gt=0.0, le=1.0,
+                                      description="one e for every pair (default: phases' e)")
+    kappa: float = Field(1e4, gt=0.0, le=1e9, description="k_n = kappa P d [-]")
+    stiffness_diameter: Literal["D43", "d_min", "d_max"] = "D43"
+
+
+class EngineConfig(_Section):
+    """Numerics."""
+
+    backend: Literal["numba"] = "numba"
+    dt_factor: float = Field(50.0, ge=10.0, le=1e4,
+                             description="dt = t_c / dt_factor (>= 10, MFIX's limit)")
+    integrator: Literal["symplectic_euler", "velocity_verlet"] = "symplectic_euler"
+    skin: float = Field(0.1, gt=0.0, le=1.0, description="Verlet skin [d_min]")
+    threads: int | None = Field(None, ge=1, le=1024)
+    max_overlap_fraction: float = Field(0.05, gt=0.0, lt=0.5,
+                                        description="instability guard [-] of the diameter")
+    contact: ContactConfig = Field(default_factory=ContactConfig)
+
+
+class AnalysisConfig(_Section):
+    """Coarse-graining defaults written with the run (SPEC.md section 6)."""
+
+    cutoff: float = Field(2.0, gt=0.0, le=100.0, description="Lucy cutoff c [D43]")
+    wall_exclusion: float = Field(3.0, ge=0.0, le=100.0, description="[D43] from each wall")
+    n_bins: int = Field(50, ge=4, le=10000)
+
+
+class RunConfig(_Section):
+    """One experiment: mixture, cell, state point, protocol, sampling, engine, seed."""
+
+    seed: int = Field(1, ge=0, lt=2**63)
+    mixture: MixtureConfig = Field(
+        default_factory=lambda: MixtureConfig.model_validate({"phase": [{}]}))
+    cell: CellConfig = Field(default_factory=CellConfig)
+    state: StateConfig
+    protocol: ProtocolConfig = Field(default_factory=ProtocolConfig)
+    sampling: SamplingConfig = Field(default_factory=SamplingConfig)
+    engine: EngineConfig = Field(default_factory=EngineConfig)
+    analysis: AnalysisConfig = Field(default_factory=AnalysisConfig)
+
+    @model_validator(mode="after")
+    def _physically_safe(self):
+        mix = self.mixture.to_mixture()
+        if self.analysis.cutoff * mix.D43 < mix.d_max:
+            raise ValueError(f"analysis.cutoff = {self.analysis.cutoff} D43 is smaller than the "
+                             f"largest grain (d_max = {mix.d_max / mix.D43:.3g} D43)")
+        for name in ("length_x", "length_z"):
+            if getattr(self.cell, name) * mix.D43 < 2.0 * mix.d_max:
+                raise ValueError(f"cell.{name} must hold at least 2 of the largest grains")
+        return self
+
+    def resolved(self) -> dict:
+        """The config with every default filled in, JSON-ready."""
+        return self.model_dump(mode="json", by_alias=True)
+
+
+def inertial_time(D43: float, rho_s: float, P: float) -> float:
+    """t_p = D43 sqrt(rho_s / P) [s], the time scale of the inertial number."""
+    return D43 * math.sqrt(rho_s / P)
+
+
+def load_run_config(path: str | Path) -> RunConfig:
+    """Read and validate a run config; every problem becomes one line naming its field."""
+    path = Path(path)
+    data = read_toml(path)
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigFileError(path, format_validation_error(exc, str(path), RunConfig)) from None

@@ -1,0 +1,79 @@
+"""Run-config validation: each bad field is refused with a line naming it (SPEC.md, issue 4/8)."""
+
+import tomllib
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from granmix.config.examples import SIMPLE_SHEAR, example
+from granmix.config.mixture import ConfigFileError
+from granmix.config.run import RunConfig, load_run_config
+from granmix.core.errors import InputError
+
+
+def test_example_is_valid_and_resolves_defaults():
+    cfg = RunConfig.model_validate(tomllib.loads(SIMPLE_SHEAR))
+    res = cfg.resolved()
+    assert res["state"]["inertial_number"] == 0.1
+    assert res["engine"]["contact"]["kt_factor"] == pytest.approx(2 / 7)
+    assert res["sampling"]["interval_strain"] == 0.05
+    with pytest.raises(InputError):
+        example("nope")
+
+
+@pytest.mark.parametrize(
+    "patch, needle",
+    [
+        ({"cell": {"bed_height": 2.0}}, "cell.bed_height"),
+        ({"cell": {"initial_solid_fraction": 0.8}}, "cell.initial_solid_fraction"),
+        ({"engine": {"dt_factor": 5.0}}, "engine.dt_factor"),
+        ({"state": {"pressure": -1.0, "inertial_number": 0.1}}, "state.pressure"),
+        ({"state": {"inertial_number": 0.1, "top_speed": 1.0}}, "exactly one"),
+        ({"cell": {"colour": "red"}}, "cell.colour"),
+        ({"analysis": {"cutoff": 0.5}}, "largest grain"),
+        ({"cell": {"kind": "lees_edwards", "gravity": "vertical"}}, "Lees-Edwards"),
+        ({"sampling": {"interval_time": 0.1, "interval_strain": 0.1}}, "not both"),
+        ({"mixture": {"phase": [{"diameter_mm": 5, "fraction": 0.4}]}}, "summing to 1"),
+    ],
+)
+def test_bad_field_is_named(tmp_path, patch, needle):
+    data = tomllib.loads(SIMPLE_SHEAR)
+    for section, values in patch.items():
+        if section == "state":
+            data["state"] = values
+        else:
+            data.setdefault(section, {}).update(values)
+    path = tmp_path / "c.toml"
+    import tomli_w
+
+    path.write_text(tomli_w.dumps(data))
+    with pytest.raises((ConfigFileError, InputError)) as info:
+        load_run_config(path)
+    assert needle in str(info.value)
+
+
+_values = st.one_of(st.none(), st.booleans(), st.integers(-10, 10**6),
+                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=5))
+_sections = st.sampled_from(["cell", "state", "protocol", "sampling", "engine", "analysis",
+                             "mixture", "bogus"])
+_keys = st.sampled_from(["kind", "length_x", "bed_height", "pressure", "top_speed",
+                         "inertial_number", "dt_factor", "cutoff", "phase", "interval_strain",
+                         "compaction_time", "threads", "seed", "gravity", "x"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.dictionaries(_sections, st.dictionaries(_keys, _values, max_size=4), max_size=5))
+def test_random_configs_never_raise_anything_but_clear_errors(tmp_path_factory, data):
+    import tomli_w
+
+    path = tmp_path_factory.mktemp("cfg") / "c.toml"
+    try:
+        path.write_text(tomli_w.dumps({k: {kk: vv for kk, vv in v.items() if vv is not None}
+                                       for k, v in data.items()}))
+    except (TypeError, ValueError):
+        return  # not representable in TOML
+    try:
+        load_run_config(path)
+    except (ConfigFileError, InputError) as exc:
+        assert str(exc).strip()
