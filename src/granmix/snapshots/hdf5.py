@@ -1,0 +1,363 @@
+"""A run's snapshots in one HDF5 file: :class:`SnapshotWriter` and :func:`open_snapshots`.
+
+File layout (SPEC.md section 5; the group layout is in :mod:`granmix.snapshots.schema`)::
+
+    /            attrs: format = "granmix-snapshots", schema_version, granmix_version,
+                        D43 [m], rho_s [kg/m^3], geometry ("plane_shear" | "lees_edwards"),
+                        gravity (3,) [m/s^2], config (JSON text), any extra run metadata
+    /snapshots/000000, /snapshots/000001, ...   one group per snapshot
+
+Crash safety: a snapshot is written completely, the file is flushed, and only then is the
+group's ``complete`` attribute set and flushed again. A run killed in the middle of a write leaves
+an unfinished last group, which the reader skips with a warning and an append (resume) deletes.
+The file uses HDF5's default (oldest) format version, whose superblock has no "open for writing"
+flag, so a killed writer does not lock the file for later readers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import warnings
+from importlib import metadata
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from granmix.core.errors import InputError
+from granmix.snapshots.atomic import describe_os_error
+from granmix.snapshots.errors import OutputPathError, SnapshotFormatError
+from granmix.snapshots.schema import COMPLETE_ATTR, COMPRESSIONS, read_frame, write_frame
+
+FORMAT_NAME = "granmix-snapshots"
+SCHEMA_VERSION = 1
+GEOMETRIES = ("plane_shear", "lees_edwards")
+REQUIRED_ATTRS = ("D43", "rho_s", "geometry", "gravity")
+_RESERVED = ("format", "schema_version", "granmix_version")
+_GROUP = "snapshots"
+_NAME_WIDTH = 6
+
+
+def _granmix_version() -> str:
+    try:
+        return metadata.version("granmix")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def validate_run_attrs(attrs: dict) -> dict:
+    """Check and normalise run metadata; returns the dict to store as root attributes.
+
+    Required: ``D43`` [m] > 0, ``rho_s`` [kg/m^3] > 0, ``geometry`` in :data:`GEOMETRIES`,
+    ``gravity`` (3,) finite [m/s^2]. ``config`` (optional) is any JSON-able dict, stored as
+    JSON text. Other keys must be numbers, strings, booleans or numeric arrays.
+    """
+    if not isinstance(attrs, dict):
+        raise InputError("snapshot attrs", type(attrs).__name__, "a dict of run metadata")
+    missing = [k for k in REQUIRED_ATTRS if k not in attrs]
+    if missing:
+        raise InputError("snapshot attrs", sorted(attrs), f"keys including {list(REQUIRED_ATTRS)}"
+                         f" (missing {missing})")
+    out = {}
+    for key in ("D43", "rho_s"):
+        v = attrs[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) \
+                or not (math.isfinite(float(v)) and float(v) > 0):
+            raise InputError(f"snapshot attrs.{key}", v, "a finite number > 0 (SI units)")
+        out[key] = float(v)
+    if attrs["geometry"] not in GEOMETRIES:
+        raise InputError("snapshot attrs.geometry", attrs["geometry"], f"one of {GEOMETRIES}")
+    out["geometry"] = str(attrs["geometry"])
+    try:
+        g = np.asarray(attrs["gravity"], dtype=np.float64)
+    except (TypeError, ValueError):
+        g = np.full(1, np.nan)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise InputError("snapshot attrs.gravity", attrs["gravity"], "3 finite numbers [m/s^2]")
+    out["gravity"] = g
+    config = attrs.get("config", {})
+    try:
+        out["config"] = json.dumps(config, sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise InputError("snapshot attrs.config", type(config).__name__,
+                         f"a JSON-able dict ({exc})") from None
+    for key, v in attrs.items():
+        if key in out or key == "config":
+            continue
+        if key in _RESERVED:
+            raise InputError(f"snapshot attrs.{key}", v, "not set by the caller (reserved)")
+        arr = np.asarray(v)
+        if arr.dtype.kind not in "biufU" and not isinstance(v, str):
+            raise InputError(f"snapshot attrs.{key}", v, "a number, string, bool or numeric array"
+                             " (put structured metadata in 'config')")
+        out[key] = v
+    return out
+
+
+def _decode_attr(value):
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _check_file(path: Path) -> h5py.File:
+    """Open ``path`` read-only and check it is granmix snapshots, or raise SnapshotFormatError."""
+    if not path.exists():
+        raise SnapshotFormatError(path, "does not exist")
+    if path.is_dir():
+        raise SnapshotFormatError(path, "is a folder, not a snapshot file")
+    if path.stat().st_size == 0:
+        raise SnapshotFormatError(path, "is empty (0 bytes): the run wrote nothing")
+    try:
+        if not h5py.is_hdf5(path):
+            raise SnapshotFormatError(path, "is not an HDF5 file")
+        # No file locking: a finished snapshot of a running job can be inspected.
+        fh = h5py.File(path, "r", locking=False)
+    except SnapshotFormatError:
+        raise
+    except OSError as exc:
+        raise SnapshotFormatError(path, f"is a damaged or truncated HDF5 file ({exc})") from None
+    try:
+        _check_format(path, fh)
+    except BaseException:
+        fh.close()
+        raise
+    return fh
+
+
+def _check_format(path: Path, fh: h5py.File) -> None:
+    fmt = _decode_attr(fh.attrs.get("format"))
+    if fmt != FORMAT_NAME:
+        found = "no 'format' attribute" if fmt is None else f"format {fmt!r}"
+        raise SnapshotFormatError(path, f"is an HDF5 file but not granmix snapshots ({found}; "
+                                        f"expected format {FORMAT_NAME!r})")
+    version = _decode_attr(fh.attrs.get("schema_version"))
+    if not isinstance(version, int) or version < 1:
+        raise SnapshotFormatError(path, f"has an invalid schema_version {version!r}")
+    if version > SCHEMA_VERSION:
+        raise SnapshotFormatError(path, f"was written with schema version {version}, newer than "
+                                        f"this granmix reads ({SCHEMA_VERSION}); upgrade granmix")
+    if _GROUP not in fh or not isinstance(fh[_GROUP], h5py.Group):
+        raise SnapshotFormatError(path, f"has no '/{_GROUP}' group")
+
+
+def _complete_names(path: Path, fh: h5py.File, *, warn: bool = True) -> tuple[list, list]:
+    """(complete, incomplete) snapshot group names in index order."""
+    complete, incomplete = [], []
+    for name in sorted(fh[_GROUP].keys()):
+        grp = fh[_GROUP][name]
+        if not name.isdigit():
+            raise SnapshotFormatError(path, f"has an unexpected entry '/{_GROUP}/{name}'")
+        (complete if bool(grp.attrs.get(COMPLETE_ATTR, False)) else incomplete).append(name)
+    if incomplete and warn:
+        trailing = not complete or all(n > complete[-1] for n in incomplete)
+        where = "trailing " if trailing else ""
+        warnings.warn(f"{path}: ignoring {len(incomplete)} incomplete {where}snapshot group(s) "
+                      f"{incomplete} (an interrupted write)", RuntimeWarning, stacklevel=3)
+    return complete, incomplete
+
+
+class SnapshotWriter:
+    """Writes a run's frames to one HDF5 file, one complete group per :meth:`write`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.h5`` file.
+    attrs : dict or None
+        Run metadata (see :func:`validate_run_attrs`): ``D43`` [m], ``rho_s`` [kg/m^3],
+        ``geometry``, ``gravity`` (3,) [m/s^2], optional ``config`` (JSON-able dict) and extra
+        scalars. May be None only when appending to an existing file.
+    mode : {"x", "w", "a"}
+        ``"x"`` create, refuse an existing file (default: never destroy finished work);
+        ``"w"`` create or overwrite; ``"a"`` append to an existing file (resume: numbering goes
+        on after the last complete snapshot, unfinished groups are deleted) or create one.
+        When appending, the required attrs given must equal the stored ones.
+    compression : {"gzip", "lzf", None}
+        Lossless filter for the arrays (with byte shuffle).
+
+    Use as a context manager; ``write`` returns the index of the snapshot written.
+    """
+
+    def __init__(self, path, attrs: dict | None, mode: str = "x", *,
+                 compression: str | None = "gzip"):
+        if mode not in ("x", "w", "a"):
+            raise InputError("snapshot mode", mode, "'x' (new file), 'w' (overwrite), 'a' (append)")
+        if compression not in COMPRESSIONS:
+            raise InputError("snapshot compression", compression, f"one of {COMPRESSIONS}")
+        self.path = Path(path)
+        self.compression = compression
+        appending = mode == "a" and self.path.exists()
+        if appending:
+            self._file = self._open_append(attrs)
+        else:
+            if attrs is None:
+                raise InputError("snapshot attrs", None, "run metadata for a new snapshot file")
+            stored = validate_run_attrs(attrs)
+            if mode == "x" and self.path.exists():
+                raise OutputPathError(self.path, "exists already; overwrite it explicitly "
+                                                 "(mode 'w', --force) or append (mode 'a')")
+            try:
+                self._file = h5py.File(self.path, "w")
+            except OSError as exc:
+                raise OutputPathError(self.path, f"cannot create: {_reason(exc)}") from None
+            for key, value in stored.items():
+                self._file.attrs[key] = value
+            self._file.attrs["format"] = FORMAT_NAME
+            self._file.attrs["schema_version"] = SCHEMA_VERSION
+            self._file.attrs["granmix_version"] = _granmix_version()
+            self._file.create_group(_GROUP)
+            self._file.flush()
+            self._next = 0
+
+    def _open_append(self, attrs: dict | None) -> h5py.File:
+        _check_file(self.path).close()
+        try:
+            fh = h5py.File(self.path, "a")
+        except OSError as exc:
+            raise OutputPathError(self.path, f"cannot open for append: {_reason(exc)}") from None
+        complete, incomplete = _complete_names(self.path, fh)
+        for name in incomplete:
+            del fh[_GROUP][name]
+        if attrs is not None:
+            given = validate_run_attrs(attrs)
+            for key in REQUIRED_ATTRS:
+                old = fh.attrs[key]
+                if not np.array_equal(np.asarray(_decode_attr(old)), np.asarray(given[key])):
+                    fh.close()
+                    raise InputError(f"snapshot attrs.{key}", given[key],
+                                     f"the value stored in {self.path} ({_decode_attr(old)!r}) "
+                                     "when appending to it")
+        fh.flush()
+        self._next = int(complete[-1]) + 1 if complete else 0
+        return fh
+
+    def write(self, frame) -> int:
+        """Append ``frame`` (a :class:`granmix.core.Frame`) as the next complete snapshot.
+
+        Raises :class:`OutputPathError` if the disk fills up; the file then still holds every
+        snapshot written before (the unfinished group is removed, or skipped by readers).
+        """
+        if self._file is None:
+            raise ValueError(f"{self.path}: the snapshot writer is closed")
+        index = self._next
+        name = f"{index:0{_NAME_WIDTH}d}"
+        try:
+            group = self._file[_GROUP].create_group(name)
+            group.attrs["index"] = np.int64(index)
+            write_frame(group, frame, compression=self.compression)
+            self._file.flush()
+            group.attrs[COMPLETE_ATTR] = True
+            self._file.flush()
+        except OSError as exc:
+            try:
+                if name in self._file[_GROUP]:
+                    del self._file[_GROUP][name]
+            except Exception:  # best effort: readers skip an unfinished group anyway
+                pass
+            raise OutputPathError(self.path, f"snapshot {index} not written: {_reason(exc)}; "
+                                             f"the {index} snapshots before it are intact") \
+                from None
+        self._next = index + 1
+        return index
+
+    def __len__(self) -> int:
+        return self._next
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> SnapshotWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown
+            pass
+
+
+def _reason(exc: OSError) -> str:
+    return describe_os_error(exc) if exc.errno else str(exc)
+
+
+class SnapshotReader:
+    """Read access to a snapshot file: a sequence of :class:`granmix.core.Frame`.
+
+    Attributes
+    ----------
+    path : Path
+    attrs : dict      run metadata; ``config`` decoded from JSON to a dict
+    times : ndarray   time of each complete snapshot [s]
+    indices : ndarray the snapshot numbers (group names) of the complete snapshots
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self._file = _check_file(self.path)
+        try:
+            self._names, _ = _complete_names(self.path, self._file)
+            attrs = {k: _decode_attr(v) for k, v in self._file.attrs.items()}
+            if "config" in attrs:
+                attrs["config"] = json.loads(attrs["config"])
+            self.attrs = attrs
+            group = self._file[_GROUP]
+            self.times = np.array([group[n].attrs["time"] for n in self._names], dtype=np.float64)
+            self.indices = np.array([int(n) for n in self._names], dtype=np.int64)
+        except (KeyError, ValueError, OSError) as exc:
+            self._file.close()
+            raise SnapshotFormatError(self.path, f"has damaged metadata ({exc})") from None
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        k = int(k)
+        if not -len(self) <= k < len(self):
+            raise IndexError(f"snapshot {k} out of range ({len(self)} snapshots in {self.path})")
+        name = self._names[k]
+        if self._file is None:
+            raise ValueError(f"{self.path}: the snapshot file is closed")
+        try:
+            return read_frame(self._file[_GROUP][name])
+        except (KeyError, ValueError, OSError) as exc:
+            raise SnapshotFormatError(self.path, f"snapshot /{_GROUP}/{name} is damaged "
+                                                 f"({exc})") from None
+
+    def __iter__(self):
+        for k in range(len(self)):
+            yield self[k]
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> SnapshotReader:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_snapshots(path) -> SnapshotReader:
+    """Open a granmix snapshot file for reading.
+
+    Raises
+    ------
+    SnapshotFormatError
+        The file is missing, empty, not HDF5, truncated/damaged, HDF5 of another program, or of
+        a newer schema; the message names the file and the problem.
+    """
+    return SnapshotReader(os.fspath(path))

@@ -1,0 +1,191 @@
+"""Interrupted, damaged and foreign files: readable where possible, a clear error otherwise."""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import h5py
+import numpy as np
+import pytest
+
+from granmix.core import GranmixError, InputError
+from granmix.snapshots import (
+    OutputPathError,
+    SnapshotFormatError,
+    SnapshotWriter,
+    open_snapshots,
+)
+from granmix.snapshots import hdf5 as hdf5_module
+
+
+def _write(path, snap, n, **kw):
+    with SnapshotWriter(path, snap.run_attrs(), **kw) as w:
+        for k in range(n):
+            w.write(snap.make_frame(k, time=0.1 * k))
+
+
+KILLED_WRITER = textwrap.dedent("""
+    import os, signal, sys
+    from granmix.snapshots import SnapshotWriter, schema
+    sys.path.insert(0, sys.argv[2])
+    from conftest import make_frame, run_attrs
+    w = SnapshotWriter(sys.argv[1], run_attrs())
+    for k in range(3):
+        w.write(make_frame(k, time=0.1 * k))
+    # the 4th snapshot dies after its arrays are on disk but before it is marked complete
+    real = schema.write_frame
+    def write_then_die(group, frame, **kw):
+        real(group, frame, **kw)
+        group.file.flush()
+        os.kill(os.getpid(), signal.SIGKILL)
+    import granmix.snapshots.hdf5 as h
+    h.write_frame = write_then_die
+    w.write(make_frame(3, time=0.3))
+""")
+
+
+def test_killed_writer_leaves_a_readable_file_and_resume_continues(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    here = os.path.dirname(__file__)
+    proc = subprocess.run([sys.executable, "-c", KILLED_WRITER, str(path), here],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    with pytest.warns(RuntimeWarning, match="incomplete trailing snapshot"):
+        reader = open_snapshots(path)
+    with reader:
+        assert len(reader) == 3
+        np.testing.assert_array_equal(reader.times, [0.0, 0.1, 0.2])
+        snap.assert_frames_identical(reader[2], snap.make_frame(2, time=0.2))
+    # resume: the unfinished group is dropped and numbering goes on at 3
+    with pytest.warns(RuntimeWarning, match="incomplete"):
+        w = SnapshotWriter(path, snap.run_attrs(), mode="a")
+    with w:
+        assert len(w) == 3
+        assert w.write(snap.make_frame(30, time=0.3)) == 3
+        assert w.write(snap.make_frame(40, time=0.4)) == 4
+    with open_snapshots(path) as r:
+        np.testing.assert_array_equal(r.indices, [0, 1, 2, 3, 4])
+        snap.assert_frames_identical(r[3], snap.make_frame(30, time=0.3))
+
+
+def test_append_to_a_closed_file_continues_numbering(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 2)
+    with SnapshotWriter(path, None, mode="a") as w:
+        assert w.write(snap.make_frame(9, time=0.9)) == 2
+    with open_snapshots(path) as r:
+        assert len(r) == 3 and r.times[-1] == 0.9
+
+
+def test_append_with_different_run_metadata_is_refused(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 1)
+    with pytest.raises(InputError, match="D43"):
+        SnapshotWriter(path, snap.run_attrs(D43=2e-3), mode="a")
+
+
+def test_existing_file_is_not_overwritten_by_default(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 2)
+    with pytest.raises(OutputPathError, match="exists"):
+        SnapshotWriter(path, snap.run_attrs())
+    with open_snapshots(path) as r:
+        assert len(r) == 2
+    _write(path, snap, 1, mode="w")
+    with open_snapshots(path) as r:
+        assert len(r) == 1
+
+
+def test_truncated_file_names_the_file(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 4)
+    size = path.stat().st_size
+    with open(path, "r+b") as fh:
+        fh.truncate(size // 2)
+    with pytest.raises(SnapshotFormatError, match="run.h5") as info:
+        with open_snapshots(path) as r:
+            list(r)
+    assert "truncated" in str(info.value) or "damaged" in str(info.value)
+
+
+@pytest.mark.parametrize("content, problem", [
+    (b"", "empty"),
+    (b"time,x,y\n0,1,2\n", "not an HDF5 file"),
+    (b"\x89HDF\r\n\x1a\n" + b"\0" * 40, "not an HDF5 file|damaged"),
+])
+def test_bad_bytes_give_a_clear_error(tmp_path, content, problem):
+    path = tmp_path / "x.h5"
+    path.write_bytes(content)
+    with pytest.raises(SnapshotFormatError, match=problem) as info:
+        open_snapshots(path)
+    assert str(path) in str(info.value)
+    assert isinstance(info.value, GranmixError) and isinstance(info.value, InputError)
+
+
+def test_foreign_hdf5_file_is_recognised(tmp_path):
+    path = tmp_path / "other.h5"
+    with h5py.File(path, "w") as fh:
+        fh["data"] = np.arange(4)
+        fh.attrs["creator"] = "someone else"
+    with pytest.raises(SnapshotFormatError, match="not granmix snapshots.*no 'format'"):
+        open_snapshots(path)
+    with pytest.raises(SnapshotFormatError, match="not granmix"):
+        SnapshotWriter(path, None, mode="a")
+
+
+def test_newer_schema_and_missing_path(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 1)
+    with h5py.File(path, "a") as fh:
+        fh.attrs["schema_version"] = 99
+    with pytest.raises(SnapshotFormatError, match="schema version 99"):
+        open_snapshots(path)
+    with pytest.raises(SnapshotFormatError, match="does not exist"):
+        open_snapshots(tmp_path / "nope.h5")
+    with pytest.raises(SnapshotFormatError, match="folder"):
+        open_snapshots(tmp_path)
+
+
+def test_damaged_complete_group_is_reported(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 2)
+    with h5py.File(path, "a") as fh:
+        del fh["snapshots/000001/particles/mass"]
+    with open_snapshots(path) as r:
+        r[0]
+        with pytest.raises(SnapshotFormatError, match="000001 is damaged"):
+            r[1]
+
+
+def test_disk_full_during_a_write_keeps_earlier_snapshots(tmp_path, snap, monkeypatch):
+    """ENOSPC raised while the arrays are written (simulated: h5py reports it as OSError)."""
+    path = tmp_path / "run.h5"
+    w = SnapshotWriter(path, snap.run_attrs())
+    w.write(snap.make_frame(0))
+    real = hdf5_module.write_frame
+
+    def fill_disk(group, frame, **kw):
+        real(group, frame, **kw)
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(hdf5_module, "write_frame", fill_disk)
+    with pytest.raises(OutputPathError, match="snapshot 1 not written: no space left"):
+        w.write(snap.make_frame(1))
+    w.close()
+    with open_snapshots(path) as r:
+        assert len(r) == 1
+        snap.assert_frames_identical(r[0], snap.make_frame(0))
+
+
+def test_writer_into_a_file_in_place_of_a_folder(tmp_path, snap):
+    """As root, chmod cannot make a folder read-only; a file where the folder should be gives
+    the same kind of failure (the OS refuses to create the file)."""
+    blocker = tmp_path / "out"
+    blocker.write_text("not a folder")
+    with pytest.raises(OutputPathError, match="cannot create"):
+        SnapshotWriter(blocker / "run.h5", snap.run_attrs())
