@@ -1,0 +1,116 @@
+"""A sweep config: one run config plus a ``[sweep]`` table of state points.
+
+Example::
+
+    [sweep]
+    inertial_numbers = [0.003, 0.01, 0.03, 0.1, 0.3]   # or top_speeds = [...] [m/s]
+    # or: log_range = { start = 0.003, stop = 0.5, num = 8 }  (inertial numbers)
+    label = "mono-5mm"                                   # names the mixture in tables/figures
+
+    [mixture] ... [cell] ... [state] pressure = 2000.0 ... (as a run config, without the drive)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from granmix.config.errors import format_validation_error
+from granmix.config.mixture import ConfigFileError, read_toml
+from granmix.config.run import RunConfig
+
+
+class LogRange(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    start: float = Field(gt=0.0, description="first value")
+    stop: float = Field(gt=0.0, description="last value")
+    num: int = Field(ge=1, le=1000, description="number of values")
+
+
+class SweepSpec(BaseModel):
+    """The state points of a sweep: inertial numbers or top-plate speeds."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    inertial_numbers: list[float] | None = Field(None, description="target I values [-]")
+    top_speeds: list[float] | None = Field(None, description="top-plate speeds [m/s]")
+    log_range: LogRange | None = Field(None, description="log-spaced inertial numbers")
+    label: str = Field("", description="name of the mixture in tables and figures")
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        given = [x is not None for x in (self.inertial_numbers, self.top_speeds,
+                                         self.log_range)]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of inertial_numbers, top_speeds or log_range")
+        for name in ("inertial_numbers", "top_speeds"):
+            vals = getattr(self, name)
+            if vals is not None and (not vals or any(not (v > 0) for v in vals)):
+                raise ValueError(f"{name} must be a non-empty list of numbers > 0")
+        return self
+
+    def drive(self) -> tuple[Literal["inertial_number", "top_speed"], list[float]]:
+        """(state key, values) of the sweep, in the given order."""
+        if self.top_speeds is not None:
+            return "top_speed", list(self.top_speeds)
+        if self.log_range is not None:
+            r = self.log_range
+            return "inertial_number", np.geomspace(r.start, r.stop, r.num).tolist()
+        return "inertial_number", list(self.inertial_numbers)
+
+
+def _config_hash(resolved: dict) -> str:
+    return hashlib.sha256(json.dumps(resolved, sort_keys=True).encode()).hexdigest()[:10]
+
+
+class SweepConfig(BaseModel):
+    """A sweep: the run config of every point (``base``) and the points (``sweep``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    sweep: SweepSpec
+    base: dict
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "config") -> SweepConfig:
+        data = dict(data)
+        try:
+            spec = SweepSpec.model_validate(data.pop("sweep", None))
+        except ValidationError as exc:
+            lines = [ln.replace(f"{source}: ", f"{source}: sweep.", 1)
+                     for ln in format_validation_error(exc, source, SweepSpec)]
+            raise ConfigFileError(Path(source), lines) from None
+        sweep = cls(sweep=spec, base=data)
+        sweep.run_configs(source)  # validate every point now, not halfway through
+        return sweep
+
+    def run_configs(self, source: str = "config") -> list[tuple[str, RunConfig]]:
+        """(job name, RunConfig) per point; the name carries a hash of the resolved config."""
+        key, values = self.sweep.drive()
+        out = []
+        for k, v in enumerate(values):
+            data = json.loads(json.dumps(self.base))
+            state = {kk: vv for kk, vv in data.get("state", {}).items()
+                     if kk not in ("inertial_number", "top_speed")}
+            state[key] = float(v)
+            data["state"] = state
+            try:
+                cfg = RunConfig.model_validate(data)
+            except ValidationError as exc:
+                raise ConfigFileError(Path(source),
+                                      format_validation_error(exc, source, RunConfig)) from None
+            tag = "I" if key == "inertial_number" else "V"
+            out.append((f"{k:02d}_{tag}{v:.4g}_{_config_hash(cfg.resolved())}", cfg))
+        return out
+
+
+def load_sweep_config(path: str | Path) -> SweepConfig:
+    """Read and validate a sweep config file."""
+    path = Path(path)
+    return SweepConfig.from_dict(read_toml(path), str(path))

@@ -1,0 +1,43 @@
+"""Sweep configs: points, names carrying a config hash, validation of every point up front."""
+
+import numpy as np
+import pytest
+
+from granmix.config.mixture import ConfigFileError
+from granmix.config.sweep import SweepConfig
+
+
+def test_log_range_and_names():
+    s = SweepConfig.from_dict({"sweep": {"log_range": {"start": 0.01, "stop": 0.5, "num": 5}},
+                               "state": {"pressure": 2000.0}})
+    jobs = s.run_configs()
+    got = [c.state.inertial_number for _, c in jobs]
+    np.testing.assert_allclose(got, np.geomspace(0.01, 0.5, 5))
+    names = [n for n, _ in jobs]
+    assert len(set(names)) == 5 and names[0].startswith("00_I0.01_")
+
+
+def test_names_change_when_the_physics_changes():
+    a = SweepConfig.from_dict({"sweep": {"inertial_numbers": [0.1]}, "state": {}})
+    b = SweepConfig.from_dict({"sweep": {"inertial_numbers": [0.1]},
+                               "state": {"pressure": 1000.0}})
+    assert a.run_configs()[0][0] != b.run_configs()[0][0]
+    assert a.run_configs()[0][0] == a.run_configs()[0][0]
+
+
+def test_speeds_override_a_drive_in_the_base_state():
+    s = SweepConfig.from_dict({"sweep": {"top_speeds": [0.1, 1.0]},
+                               "state": {"inertial_number": 0.3}})
+    assert [c.state.top_speed for _, c in s.run_configs()] == [0.1, 1.0]
+    assert all(c.state.inertial_number is None for _, c in s.run_configs())
+
+
+@pytest.mark.parametrize("data, needle", [
+    ({"sweep": {"top_speeds": [-1.0]}}, "sweep."),
+    ({"sweep": {"inertial_numbers": [0.1], "top_speeds": [1.0]}}, "exactly one"),
+    ({"sweep": {"inertial_numbers": [0.1]}, "cell": {"bed_height": 1.0}}, "cell.bed_height"),
+])
+def test_bad_sweeps_are_refused_before_running(data, needle):
+    with pytest.raises(ConfigFileError) as info:
+        SweepConfig.from_dict(data)
+    assert needle in str(info.value)
