@@ -1,1 +1,105 @@
-"""granmix.engine"""
+"""granmix.engine: a verified soft-sphere DEM engine in numba (SPEC.md section 3).
+
+Public API
+----------
+- :class:`State` (structure-of-arrays particles; ``State.from_arrays``, ``State.from_mixture``)
+- :class:`Boundary` (periodic x, z; y 'bounded' | 'periodic' | 'lees_edwards') and
+  :class:`PlanarWall` (flat frictional walls y = const)
+- :class:`ContactLaw` (spec of sub-models) -> :func:`compile_contact_law` -> :class:`CompiledLaw`
+- :func:`normal_stiffness` (k_n = 1e4 P d), :func:`contact_duration`,
+  :func:`critical_time_step`, :func:`hertz_contact_duration`
+- :class:`RigidGroup`, :class:`PressureServo` (frozen-particle plates, top-plate servo)
+- :class:`Simulation`: ``run(n_steps, callback, every)``, ``frame()``, ``time``,
+  ``step_count``, ``mean_contact_number()``, ``set_group_velocity``, ``group_force``,
+  ``group_mean_force``, ``export_state()`` / ``Simulation.from_state``, ``timings``.
+
+Design notes
+------------
+- Contact law (DESIGN.md 1): normal (hooke | hertz), damping (MFIX restitution-based),
+  tangential (linear_history | mindlin | none, history 'mfix' or 'projected'), rolling
+  (none | MFIX MEW_R) are small ``@njit`` functions (``contact/models.py``) selected by integer
+  codes inside module-level kernels; ``contact/pair.py`` composes them for one contact; the same
+  function serves grain pairs, planar walls and frame output, so every path evaluates the same
+  expressions. m* is computed per contact from the two particles' masses (frozen: inverse mass
+  0, so m* = m_i), hence ``eta_n = 2 beta_ij sqrt(m* k_n)`` is exact for any PSD and equals
+  MFIX's per-phase-pair table for monosized phases.
+- Sign convention (MFIX): ``v_rel = v_i - v_j + (a_i w_i + a_j w_j) x n``, n from i to j; SPEC.md
+  writes ``v_j - v_i`` for the translational part, which is a typo (the dashpot would attract).
+- Neighbours: cell list (cells >= 2 R_max + skin) + CSR Verlet half list with per-pair cutoff
+  ``R_i + R_j + skin``; rebuilt when ``2 max|x - x0| + |Δ LE offset| > skin``; particles sorted
+  by cell at each rebuild (ids move with them; frames are in id order); fixed capacity with
+  overflow detection and regrowth. Tangential springs live in a table aligned with the list and
+  are carried across rebuilds and periodic / Lees-Edwards wraps (keyed by the pair, sign flipped
+  when the pair's order flips).
+- Lees-Edwards: the offset is wrapped into [-Lx/2, Lx/2); crossing y shifts x by the offset and
+  vx by -/+ gammadot Ly (LAMMPS ``remap v``).
+- Parallelism: ``n_chunks = threads`` contiguous row ranges balanced by pair count, one private
+  force/torque buffer per chunk, reduced in chunk order inside the integrator: no atomics and
+  bit-identical results for a given thread count. The OpenMP threading layer is selected here
+  (about 4 us per parallel region against about 200 us for TBB, DESIGN.md).
+- Integrators: symplectic Euler (MFIX default) and velocity Verlet; many steps per compiled call
+  (``loop.advance``), so Python runs only between rebuilds and callbacks.
+- Instability guard: NaN/inf or an overlap above ``max_overlap_fraction`` (default 5 %) of the
+  smaller diameter stops the run with InstabilityError naming step, pair and likely causes.
+- Top-plate servo: :class:`PressureServo` (damped rigid-body equation by default, or a
+  proportional velocity law). A Lees-Edwards constant-pressure box servo is not implemented yet.
+"""
+
+import numba as _numba
+
+# Select OpenMP before any parallel kernel runs (DESIGN.md: ~4 us per region vs ~200 us TBB).
+# A user who set NUMBA_THREADING_LAYER explicitly keeps their choice.
+if _numba.config.THREADING_LAYER in ("default", "", None):
+    _numba.config.THREADING_LAYER = "omp"
+
+from granmix.engine.boundary import Boundary, PlanarWall  # noqa: E402
+from granmix.engine.contact import (  # noqa: E402
+    CompiledLaw,
+    ContactLaw,
+    compile_contact_law,
+    normal_stiffness,
+)
+from granmix.engine.simulation import Simulation  # noqa: E402
+from granmix.engine.state import PressureServo, RigidGroup, State  # noqa: E402
+from granmix.engine.timestep import (  # noqa: E402
+    contact_duration,
+    critical_time_step,
+    hertz_contact_duration,
+)
+
+
+def threading_layer() -> str:
+    """The numba threading layer in use (runs a tiny parallel kernel first if needed)."""
+    from granmix.engine.integrate import integrate  # noqa: F401  (import keeps layers honest)
+
+    try:
+        return _numba.threading_layer()
+    except ValueError:
+        import numpy as np
+
+        from granmix.engine.neighbours import balanced_chunks  # noqa: F401
+
+        _warm = np.zeros((1, 1, 3))
+        integrate(1, True, 0.0, False, 0.0, np.zeros((1, 3)), np.zeros((1, 3)),
+                  np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), _warm, _warm.copy(),
+                  np.ones(1), np.ones(1), np.ones(1), np.zeros(3),
+                  np.array([0, 0, 0, 1, 1, 1, 0, 0, 0, 0.0]), np.zeros((1, 3)), np.zeros((1, 2)))
+        return _numba.threading_layer()
+
+
+__all__ = [
+    "Boundary",
+    "CompiledLaw",
+    "ContactLaw",
+    "PlanarWall",
+    "PressureServo",
+    "RigidGroup",
+    "Simulation",
+    "State",
+    "compile_contact_law",
+    "contact_duration",
+    "critical_time_step",
+    "hertz_contact_duration",
+    "normal_stiffness",
+    "threading_layer",
+]

@@ -1,0 +1,181 @@
+"""Force kernels: grain pairs from the half list, and planar walls.
+
+Parallel over ``n_chunks`` contiguous row ranges; each chunk accumulates into its own private
+force/torque buffer ``fbuf[t]`` (no atomics), and the integrator sums the buffers in chunk order,
+so results are bit-identical for a given chunk (thread) count.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from granmix.engine.boundary import (
+    BP_L,
+    BP_OFFSET,
+    BP_SHEAR_VELOCITY,
+    BP_Y_PERIODIC,
+    PW_DAMP,
+    PW_MU,
+    PW_SIDE,
+    PW_VX,
+    PW_VY,
+    PW_VZ,
+    PW_Y,
+)
+from granmix.engine.contact.pair import contact_force
+
+#: fastmath without the no-NaN / no-inf assumptions, so the instability guard still sees NaNs.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+# Columns of the per-chunk guard record: worst overlap / smaller diameter, i, j.
+GUARD_RATIO, GUARD_I, GUARD_J = 0, 1, 2
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_i, law_f,
+                friction, damp, e_star, g_star, box, dt, fbuf, tbuf, guard):
+    """Add every grain-pair contact force and torque into the chunk buffers; update ``xi``.
+
+    ``guard[t]`` receives the chunk's largest overlap / smaller diameter and its pair.
+    """
+    n_chunks = chunks.shape[0] - 1
+    lx, ly, lz = box[BP_L], box[BP_L + 1], box[BP_L + 2]
+    ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz
+    y_periodic = box[BP_Y_PERIODIC] != 0.0
+    offset = box[BP_OFFSET]
+    u_shear = box[BP_SHEAR_VELOCITY]
+    for t in prange(n_chunks):
+        worst = 0.0
+        worst_i = -1
+        worst_j = -1
+        for i in range(chunks[t], chunks[t + 1]):
+            xi_x, xi_y, xi_z = x[i, 0], x[i, 1], x[i, 2]
+            ri = radius[i]
+            fix = fiy = fiz = 0.0
+            tix = tiy = tiz = 0.0
+            for k in range(offsets[i], offsets[i + 1]):
+                j = nbr[k]
+                dx = x[j, 0] - xi_x
+                dy = x[j, 1] - xi_y
+                dz = x[j, 2] - xi_z
+                dvx = 0.0
+                if y_periodic:
+                    iy = np.rint(dy * ily)
+                    dy -= iy * ly
+                    dx -= iy * offset
+                    dvx = iy * u_shear  # v_i - (v_j - iy U): the image moves slower by iy U
+                dx -= lx * np.rint(dx * ilx)
+                dz -= lz * np.rint(dz * ilz)
+                r2 = dx * dx + dy * dy + dz * dz
+                rj = radius[j]
+                rsum = ri + rj
+                if r2 >= rsum * rsum:
+                    if xi[k, 0] != 0.0 or xi[k, 1] != 0.0 or xi[k, 2] != 0.0:
+                        xi[k, 0] = 0.0
+                        xi[k, 1] = 0.0
+                        xi[k, 2] = 0.0
+                    continue
+                r = math.sqrt(r2)
+                inv_r = 1.0 / r
+                nx, ny, nz = dx * inv_r, dy * inv_r, dz * inv_r
+                delta = rsum - r
+                ratio = delta / (2.0 * min(ri, rj))
+                if ratio > worst:
+                    worst, worst_i, worst_j = ratio, i, j
+                a_i = 0.5 * r + (ri * ri - rj * rj) * 0.5 * inv_r
+                a_j = r - a_i
+                m_eff = 1.0 / (inv_mass[i] + inv_mass[j])
+                r_eff = ri * rj / rsum
+                pi_, pj = phase[i], phase[j]
+                (fx, fy, fz, ti0, ti1, ti2, tj0, tj1, tj2, s0, s1, s2) = contact_force(
+                    law_i, law_f, delta, nx, ny, nz, a_i, a_j,
+                    v[i, 0] - v[j, 0] + dvx, v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+                    w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2],
+                    m_eff, r_eff, e_star[pi_, pj], g_star[pi_, pj], friction[pi_, pj],
+                    damp[pi_, pj], xi[k, 0], xi[k, 1], xi[k, 2], dt)
+                xi[k, 0] = s0
+                xi[k, 1] = s1
+                xi[k, 2] = s2
+                fix += fx
+                fiy += fy
+                fiz += fz
+                tix += ti0
+                tiy += ti1
+                tiz += ti2
+                fbuf[t, j, 0] -= fx
+                fbuf[t, j, 1] -= fy
+                fbuf[t, j, 2] -= fz
+                tbuf[t, j, 0] += tj0
+                tbuf[t, j, 1] += tj1
+                tbuf[t, j, 2] += tj2
+            fbuf[t, i, 0] += fix
+            fbuf[t, i, 1] += fiy
+            fbuf[t, i, 2] += fiz
+            tbuf[t, i, 0] += tix
+            tbuf[t, i, 1] += tiy
+            tbuf[t, i, 2] += tiz
+        guard[t, GUARD_RATIO] = worst
+        guard[t, GUARD_I] = worst_i
+        guard[t, GUARD_J] = worst_j
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def wall_forces(walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law_f,
+                e_star_wall, g_star_wall, dt, fbuf, tbuf, wall_chunk, guard):
+    """Contacts of free grains with planar walls ``y = const`` (rigid, flat, frictional).
+
+    Overlap ``delta = R - side (y - y_w)``; the contact point is on the plane
+    (``a_i = R - delta``, the radical-plane limit of an infinite sphere); ``m* = m_i``,
+    ``R* = R_i``. ``wall_chunk[t, w]`` receives the force the chunk's grains exert on wall w.
+    """
+    n_chunks = fbuf.shape[0]
+    n = x.shape[0]
+    n_walls = walls.shape[0]
+    for t in prange(n_chunks):
+        worst = guard[t, GUARD_RATIO]
+        wi = -1
+        for m in range(n_walls):
+            wall_chunk[t, m, 0] = 0.0
+            wall_chunk[t, m, 1] = 0.0
+            wall_chunk[t, m, 2] = 0.0
+        for i in range(t * n // n_chunks, (t + 1) * n // n_chunks):
+            if frozen[i]:
+                continue
+            for m in range(n_walls):
+                side = walls[m, PW_SIDE]
+                gap = side * (x[i, 1] - walls[m, PW_Y])
+                delta = radius[i] - gap
+                if delta <= 0.0:
+                    xi_wall[i, m, 0] = 0.0
+                    xi_wall[i, m, 1] = 0.0
+                    xi_wall[i, m, 2] = 0.0
+                    continue
+                ratio = delta / (2.0 * radius[i])
+                if ratio > worst:
+                    worst, wi = ratio, i
+                (fx, fy, fz, ti0, ti1, ti2, _, _, _, s0, s1, s2) = contact_force(
+                    law_i, law_f, delta, 0.0, -side, 0.0, gap, 0.0,
+                    v[i, 0] - walls[m, PW_VX], v[i, 1] - walls[m, PW_VY],
+                    v[i, 2] - walls[m, PW_VZ],
+                    w[i, 0], w[i, 1], w[i, 2], 0.0, 0.0, 0.0,
+                    mass[i], radius[i], e_star_wall, g_star_wall, walls[m, PW_MU],
+                    walls[m, PW_DAMP], xi_wall[i, m, 0], xi_wall[i, m, 1], xi_wall[i, m, 2], dt)
+                xi_wall[i, m, 0] = s0
+                xi_wall[i, m, 1] = s1
+                xi_wall[i, m, 2] = s2
+                fbuf[t, i, 0] += fx
+                fbuf[t, i, 1] += fy
+                fbuf[t, i, 2] += fz
+                tbuf[t, i, 0] += ti0
+                tbuf[t, i, 1] += ti1
+                tbuf[t, i, 2] += ti2
+                wall_chunk[t, m, 0] -= fx
+                wall_chunk[t, m, 1] -= fy
+                wall_chunk[t, m, 2] -= fz
+        if wi >= 0:
+            guard[t, GUARD_RATIO] = worst
+            guard[t, GUARD_I] = wi
+            guard[t, GUARD_J] = -1  # -1: the partner is a planar wall

@@ -1,0 +1,156 @@
+"""The compiled run loop: many steps per call, no Python per step.
+
+Per step (symplectic Euler): pair forces -> wall forces -> advance the Lees-Edwards offset ->
+reduce + kick + drift -> rigid groups (contact force sums, servo, imposed velocities) -> checks.
+Velocity Verlet: offset -> kick(1/2) + drift -> forces -> reduce + kick(1/2) -> groups -> checks.
+The loop returns early when the neighbour list must be rebuilt (some particle moved more than
+half the skin, counting the image offset's change: ``2 max|x - x0| + |Δoffset| > skin``), or
+when the instability guard fires; the Python layer rebuilds or raises and calls again.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from granmix.engine.boundary import (
+    BP_L,
+    BP_OFFSET,
+    BP_SHEAR_VELOCITY,
+    BP_STRAIN_OFFSET,
+    PW_VY,
+    PW_Y,
+)
+from granmix.engine.forces import GUARD_RATIO, pair_forces, wall_forces
+from granmix.engine.integrate import REPORT_MAX_DISP2, REPORT_NAN, integrate
+
+INTEGRATOR_EULER = 0
+INTEGRATOR_VERLET = 1
+
+STATUS_DONE = 0
+STATUS_REBUILD = 1
+STATUS_OVERLAP = 2
+STATUS_NAN = 3
+
+# Rigid-group table columns.
+G_VX, G_VY, G_VZ, G_MODE, G_FEXT, G_MASS, G_DAMP, G_FX, G_FY, G_FZ, G_SIZE = range(11)
+SERVO_NONE, SERVO_DAMPED, SERVO_PROPORTIONAL = 0, 1, 2
+# Accumulator columns (sum of fx, fy, fz over steps, number of steps).
+A_FX, A_FY, A_FZ, A_STEPS = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def forces_now(chunks, offsets, nbr, xi, x, v, w, radius, mass, inv_mass, frozen, phase,
+               law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall, box, dt,
+               fbuf, tbuf, guard, walls, xi_wall, wall_chunk):
+    """All contact forces into the chunk buffers (pairs, then planar walls)."""
+    pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_i, law_f,
+                friction, damp, e_star, g_star, box, dt, fbuf, tbuf, guard)
+    if walls.shape[0] > 0:
+        wall_forces(walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law_f,
+                    e_star_wall, g_star_wall, dt, fbuf, tbuf, wall_chunk, guard)
+
+
+@njit(cache=True)
+def update_groups(dt, f, v, groups, members, group_start, group_acc):
+    """Sum the contact force on each rigid group, run its servo, impose its velocity."""
+    for g in range(groups.shape[0]):
+        fx = fy = fz = 0.0
+        for m in range(group_start[g], group_start[g + 1]):
+            i = members[m]
+            fx += f[i, 0]
+            fy += f[i, 1]
+            fz += f[i, 2]
+        groups[g, G_FX], groups[g, G_FY], groups[g, G_FZ] = fx, fy, fz
+        group_acc[g, A_FX] += fx
+        group_acc[g, A_FY] += fy
+        group_acc[g, A_FZ] += fz
+        group_acc[g, A_STEPS] += 1.0
+        mode = groups[g, G_MODE]
+        if mode == SERVO_DAMPED:
+            # M dv/dt = F_y + F_ext - c v, implicit in the damping term (stable for any c).
+            m_g, c_g = groups[g, G_MASS], groups[g, G_DAMP]
+            vy = groups[g, G_VY] + dt / m_g * (fy + groups[g, G_FEXT])
+            groups[g, G_VY] = vy / (1.0 + c_g * dt / m_g)
+        elif mode == SERVO_PROPORTIONAL:
+            groups[g, G_VY] = (fy + groups[g, G_FEXT]) / groups[g, G_DAMP]
+        for m in range(group_start[g], group_start[g + 1]):
+            i = members[m]
+            v[i, 0] = groups[g, G_VX]
+            v[i, 1] = groups[g, G_VY]
+            v[i, 2] = groups[g, G_VZ]
+
+
+@njit(cache=True)
+def advance(n_steps, integrator, dt, chunks, offsets, nbr, xi, x, v, w, f, torque, fbuf, tbuf,
+            radius, mass, inv_mass, inv_inertia, frozen, phase, law_i, law_f, friction, damp,
+            e_star, g_star, e_star_wall, g_star_wall, box, gravity, walls, xi_wall, wall_chunk,
+            wall_force, groups, members, group_start, group_acc, x0, skin, strain_at_build,
+            max_overlap, guard, report):
+    """Run up to ``n_steps`` steps; return (steps done, status code)."""
+    n_chunks = chunks.shape[0] - 1
+    lx = box[BP_L]
+    for s in range(n_steps):
+        if integrator == INTEGRATOR_VERLET:
+            _advance_offset(box, dt, lx)
+            integrate(n_chunks, False, 0.5, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
+                      inv_mass, inv_inertia, gravity, box, x0, report)
+            forces_now(chunks, offsets, nbr, xi, x, v, w, radius, mass, inv_mass, frozen, phase,
+                       law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall,
+                       box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
+            # The report of the drift stage must survive: use a kick-only pass with no drift.
+            max_d2, bad = _read_report(report)
+            integrate(n_chunks, True, 0.5, False, dt, x, v, w, f, torque, fbuf, tbuf, mass,
+                      inv_mass, inv_inertia, gravity, box, x0, report)
+        else:
+            forces_now(chunks, offsets, nbr, xi, x, v, w, radius, mass, inv_mass, frozen, phase,
+                       law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall,
+                       box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
+            _advance_offset(box, dt, lx)
+            integrate(n_chunks, True, 1.0, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
+                      inv_mass, inv_inertia, gravity, box, x0, report)
+            max_d2, bad = _read_report(report)
+        for m in range(walls.shape[0]):
+            fx = fy = fz = 0.0
+            for t in range(wall_chunk.shape[0]):
+                fx += wall_chunk[t, m, 0]
+                fy += wall_chunk[t, m, 1]
+                fz += wall_chunk[t, m, 2]
+            wall_force[m, 0], wall_force[m, 1], wall_force[m, 2] = fx, fy, fz
+            walls[m, PW_Y] += dt * walls[m, PW_VY]
+        if groups.shape[0] > 0:
+            update_groups(dt, f, v, groups, members, group_start, group_acc)
+        worst = 0.0
+        for t in range(guard.shape[0]):
+            worst = max(worst, guard[t, GUARD_RATIO])
+        if bad != 0.0:
+            return s + 1, 3
+        if worst > max_overlap:
+            return s + 1, 2
+        if 2.0 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - strain_at_build) > skin:
+            return s + 1, 1
+    return n_steps, 0
+
+
+@njit(cache=True)
+def _advance_offset(box, dt, lx):
+    du = box[BP_SHEAR_VELOCITY] * dt
+    if du != 0.0:
+        box[BP_STRAIN_OFFSET] += du
+        off = box[BP_OFFSET] + du
+        if off >= 0.5 * lx:
+            off -= lx
+        elif off < -0.5 * lx:
+            off += lx
+        box[BP_OFFSET] = off
+
+
+@njit(cache=True)
+def _read_report(report):
+    max_d2 = 0.0
+    bad = 0.0
+    for t in range(report.shape[0]):
+        max_d2 = max(max_d2, report[t, REPORT_MAX_DISP2])
+        bad = max(bad, report[t, REPORT_NAN])
+    return max_d2, bad

@@ -1,0 +1,50 @@
+"""Export / import of a running system as plain numpy arrays (exact restart, issue 8).
+
+The export holds the particles in the engine's internal (cell-sorted) order, the neighbour list
+with every pair's tangential spring, the wall springs, the displacement reference and the
+Lees-Edwards state, so a restored run continues bit-identically (same thread count).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_ARRAYS = ("x", "v", "w", "f", "torque", "radius", "mass", "phase", "frozen", "id", "group",
+           "xi_wall", "x0", "walls", "wall_force", "groups_table", "group_acc")
+
+
+def export_arrays(sim) -> dict:
+    n_pairs = int(sim.offsets[-1])
+    data = {name: np.array(getattr(sim, name), copy=True) for name in _ARRAYS}
+    data.update(
+        offsets=sim.offsets.copy(), nbr=sim.nbr[:n_pairs].copy(), xi=sim.xi[:n_pairs].copy(),
+        boundary_params=sim.boundary.params.copy(), time=sim.time, step_count=sim.step_count,
+        strain_at_build=sim.strain_at_build, dt=sim.dt, skin=sim.skin,
+        integrator=sim.integrator, threads=sim.threads)
+    return data
+
+
+def restore_arrays(sim, data: dict) -> None:
+    for name in _ARRAYS:
+        src = np.asarray(data[name])
+        dst = getattr(sim, name)
+        if dst.shape != src.shape:
+            raise ValueError(f"restart array {name}: shape {src.shape}, expected {dst.shape}")
+        setattr(sim, name, np.ascontiguousarray(src, dtype=dst.dtype).copy())
+    sim.boundary.params[:] = data["boundary_params"]
+    sim.offsets = np.asarray(data["offsets"], np.int64).copy()
+    n_pairs = int(sim.offsets[-1])
+    sim.nbr = np.zeros(max(16, int(1.25 * n_pairs)), np.int32)
+    sim.nbr[:n_pairs] = data["nbr"]
+    sim.xi = np.zeros((len(sim.nbr), 3))
+    sim.xi[:n_pairs] = data["xi"]
+    sim.time = float(data["time"])
+    sim.step_count = int(data["step_count"])
+    sim.strain_at_build = float(data["strain_at_build"])
+    from granmix.engine.neighbours import balanced_chunks
+
+    sim.chunks = balanced_chunks(sim.offsets, sim.threads)
+    members = np.nonzero(sim.group >= 0)[0]
+    sim.members = members[np.argsort(sim.group[members], kind="stable")]
+    counts = np.bincount(sim.group[sim.members], minlength=len(sim.groups))
+    sim.group_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)

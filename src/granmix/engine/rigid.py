@@ -1,0 +1,55 @@
+"""Rigid groups of frozen particles: the kernel table and the servo defaults (SPEC.md 4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from granmix.core.errors import InputError
+from granmix.engine.loop import (
+    G_DAMP,
+    G_FEXT,
+    G_MASS,
+    G_MODE,
+    G_SIZE,
+    G_VX,
+    SERVO_DAMPED,
+    SERVO_NONE,
+    SERVO_PROPORTIONAL,
+)
+
+
+def group_tables(groups, sim, k_n: float):
+    """(n_groups, G_SIZE) table and (n_groups, 4) force accumulators; sets member velocities."""
+    table = np.zeros((len(groups), G_SIZE))
+    acc = np.zeros((len(groups), 4))
+    if len(sim.group) and sim.group.max() >= len(groups):
+        raise InputError("state.group", int(sim.group.max()), f"< {len(groups)} (groups given)")
+    for k, g in enumerate(groups):
+        sel = sim.group == k
+        n_members = int(sel.sum())
+        if n_members == 0:
+            raise InputError(f"groups[{g.name}]", "no particles", "at least one member")
+        table[k, G_VX:G_VX + 3] = g.velocity
+        servo = g.servo
+        if servo is None:
+            table[k, G_MODE] = SERVO_NONE
+        else:
+            mass = float(sim.mass[sel].sum()) if servo.mass is None else float(servo.mass)
+            stiff = n_members * k_n
+            table[k, G_MODE] = SERVO_DAMPED if servo.mode == "damped" else SERVO_PROPORTIONAL
+            table[k, G_FEXT] = servo.direction * servo.pressure * servo.area
+            table[k, G_MASS] = mass
+            if servo.damping is not None:
+                damping = float(servo.damping)
+            elif servo.mode == "damped":
+                damping = 2.0 * math.sqrt(mass * stiff)
+            else:
+                damping = math.sqrt(mass * stiff)
+            if not damping > 0:
+                raise InputError(f"groups[{g.name}].servo.damping", damping, "> 0 kg/s")
+            table[k, G_DAMP] = damping
+        sim.v[sel] = table[k, G_VX:G_VX + 3]
+        sim.w[sel] = 0.0
+    return table, acc

@@ -1,0 +1,379 @@
+"""The Simulation: owns state, configuration and hooks; compiled kernels do the steps.
+
+Particles are stored in cell-sorted order (re-sorted at each neighbour rebuild); ids stay with
+their particles and frames report particles in id order.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Sequence
+
+import numba
+import numpy as np
+
+from granmix.core.errors import InputError, InstabilityError
+from granmix.core.frame import Contacts, Frame, Particles
+from granmix.engine.boundary import BP_L, BP_STRAIN_OFFSET, PW_Y, Boundary
+from granmix.engine.contact.law import CompiledLaw
+from granmix.engine.contact.models import NORMAL_HOOKE
+from granmix.engine.forces import GUARD_I, GUARD_J, GUARD_RATIO
+from granmix.engine.integrate import integrate
+from granmix.engine.loop import (
+    INTEGRATOR_EULER,
+    INTEGRATOR_VERLET,
+    STATUS_NAN,
+    STATUS_OVERLAP,
+    STATUS_REBUILD,
+    advance,
+    forces_now,
+)
+from granmix.engine.neighbours import (
+    assign_cells,
+    balanced_chunks,
+    build_half_list,
+    cell_counts,
+    collect_history,
+    insert_history,
+)
+from granmix.engine.observe import contact_list, count_contacts
+from granmix.engine.restart import export_arrays, restore_arrays
+from granmix.engine.rigid import group_tables
+from granmix.engine.state import RigidGroup, State
+from granmix.engine.timestep import DT_FACTOR, check_time_step, contact_duration
+
+_INTEGRATORS = {"euler": INTEGRATOR_EULER, "verlet": INTEGRATOR_VERLET}
+_PER_PARTICLE = ("x", "v", "w", "f", "torque", "radius", "mass", "inv_mass", "inv_inertia",
+                 "phase", "frozen", "id", "group", "xi_wall")
+
+
+class Simulation:
+    """A soft-sphere DEM system (SPEC.md section 3).
+
+    Parameters
+    ----------
+    state : State (copied)
+    boundary : Boundary (kept and updated: its Lees-Edwards offset grows during runs)
+    law : CompiledLaw (from :func:`granmix.engine.compile_contact_law`)
+    dt : time step [s]; default ``t_c/50`` (hooke; required for hertz). Refused above ``t_c/10``.
+    gravity : (3,) [m/s^2]
+    integrator : 'euler' (symplectic Euler, MFIX default) | 'verlet' (velocity Verlet)
+    skin : Verlet skin [m]; default 0.1 x the mean diameter of the free grains
+    threads : number of threads (= force chunks; results are bit-identical for a given value);
+        default ``numba.get_num_threads()``
+    max_overlap_fraction : the run stops with InstabilityError when an overlap exceeds this
+        fraction of the smaller diameter (default 0.05)
+    groups : rigid groups, index k for particles with ``state.group == k``
+    """
+
+    def __init__(self, state: State, boundary: Boundary, law: CompiledLaw, dt: float | None = None,
+                 *, gravity=(0.0, 0.0, 0.0), integrator: str = "euler",
+                 skin: float | None = None, threads: int | None = None,
+                 max_overlap_fraction: float = 0.05, groups: Sequence[RigidGroup] = (),
+                 _restore: dict | None = None):
+        if integrator not in _INTEGRATORS:
+            raise InputError("integrator", integrator, "'euler' or 'verlet'")
+        if len(state) == 0:
+            raise InputError("state", "0 particles", "at least one particle")
+        if state.phase.max() >= law.n_phases:
+            raise InputError("state.phase", int(state.phase.max()),
+                             f"< {law.n_phases} (phases of the compiled law)")
+        if not 0 < max_overlap_fraction < 1:
+            raise InputError("max_overlap_fraction", max_overlap_fraction, "(0, 1)")
+        self.boundary = boundary
+        self.law = law
+        self.groups = tuple(groups)
+        self.integrator = integrator
+        self.max_overlap_fraction = float(max_overlap_fraction)
+        self.gravity = np.array(gravity, dtype=np.float64).reshape(3)
+        self.threads = int(threads or numba.get_num_threads())
+        if not 1 <= self.threads <= numba.config.NUMBA_NUM_THREADS:
+            raise InputError("threads", threads, f"1..{numba.config.NUMBA_NUM_THREADS}")
+        free = ~state.frozen
+        d_free = 2.0 * state.radius[free] if free.any() else 2.0 * state.radius
+        self.skin = float(0.1 * d_free.mean() if skin is None else skin)
+        if not self.skin > 0:
+            raise InputError("skin", skin, "> 0 m")
+        self.t_c = self._min_contact_duration(state)
+        if dt is None:
+            if not math.isfinite(self.t_c):
+                raise InputError("dt", dt, "a value: t_c is not defined for this law")
+            dt = self.t_c / DT_FACTOR
+        self.dt = check_time_step(dt, self.t_c) if math.isfinite(self.t_c) else float(dt)
+        self.time = 0.0
+        self.step_count = 0
+        self.timings = {"neighbour_s": 0.0, "advance_s": 0.0, "steps": 0, "rebuilds": 0}
+        self.walls = boundary.wall_table(law)
+        self._load_state(state)
+        cutoff = 2.0 * float(self.radius.max()) + self.skin
+        lengths = boundary.lengths
+        for axis, name in ((0, "x"), (1, "y"), (2, "z")):
+            if (axis != 1 or boundary.y_periodic) and lengths[axis] < 2.0 * cutoff:
+                raise InputError(f"boundary.L{name}", float(lengths[axis]),
+                                 f">= 2 x the largest cutoff (2 R_max + skin) = {2 * cutoff:.6g} m")
+        self.ncell = cell_counts(boundary.params, cutoff)
+        self.groups_table, self.group_acc = group_tables(self.groups, self, law.k_n)
+        self.offsets = np.zeros(len(self.x) + 1, np.int64)
+        self.nbr = np.zeros(max(16, 8 * len(self.x)), np.int32)
+        self.xi = np.zeros((len(self.nbr), 3))
+        if _restore is not None:
+            restore_arrays(self, _restore)
+        else:
+            self._rebuild(first=True)
+            if self.integrator == "verlet":
+                self._prime_forces()
+
+    # ----------------------------------------------------------------- set-up
+    def _min_contact_duration(self, state: State) -> float:
+        if self.law.law_i[0] != NORMAL_HOOKE:
+            return math.inf
+        free = ~state.frozen
+        lightest = {int(p): float(state.mass[free & (state.phase == p)].min())
+                    for p in np.unique(state.phase[free])}
+        beta = self.law.beta
+        t_c = math.inf
+        for a, ma in lightest.items():
+            for b, mb in lightest.items():
+                t_c = min(t_c, contact_duration(self.law.k_n, ma * mb / (ma + mb), beta[a, b]))
+            for b in np.unique(state.phase[state.frozen]):
+                t_c = min(t_c, contact_duration(self.law.k_n, ma, beta[a, int(b)]))
+            for w in self.boundary.walls:
+                t_c = min(t_c, contact_duration(self.law.k_n, ma,
+                                                0.5 * self.law.damping_prefactor(w.restitution)))
+        return t_c
+
+    def _load_state(self, state: State):
+        pos, vel = state.position.copy(), state.velocity.copy()
+        self.boundary.wrap(pos, vel)
+        n = len(state)
+        self.x, self.v, self.w = pos, vel, state.omega.copy()
+        self.f = np.zeros((n, 3))
+        self.torque = np.zeros((n, 3))
+        self.radius, self.mass = state.radius.copy(), state.mass.copy()
+        self.inv_mass, self.inv_inertia = state.inv_mass, state.inv_inertia
+        self.phase, self.frozen = state.phase.copy(), state.frozen.copy()
+        self.id, self.group = state.id.copy(), state.group.copy()
+        self.xi_wall = np.zeros((n, len(self.walls), 3))
+        self.x0 = pos.copy()
+        self.strain_at_build = self.boundary.strain_offset
+        nch = self.threads
+        self.fbuf = np.zeros((nch, n, 3))
+        self.tbuf = np.zeros((nch, n, 3))
+        self.guard = np.zeros((nch, 3))
+        self.report = np.zeros((nch, 2))
+        self.wall_chunk = np.zeros((nch, len(self.walls), 3))
+        self.wall_force = np.zeros((len(self.walls), 3))
+
+    # ----------------------------------------------------------------- neighbours
+    def _rebuild(self, first: bool = False):
+        t0 = _time.perf_counter()
+        n = len(self.x)
+        cell_of = np.empty(n, np.int64)
+        assign_cells(self.x, self.boundary.params, self.ncell, cell_of)
+        order = np.argsort(cell_of, kind="stable")
+        new_index = np.empty(n, np.int64)
+        new_index[order] = np.arange(n)
+        a, b, springs = collect_history(self.offsets, self.nbr, self.xi, new_index)
+        for name in _PER_PARTICLE:
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+        cell_of = cell_of[order]
+        while True:
+            total = build_half_list(self.x, self.radius, self.frozen, cell_of,
+                                    self.boundary.params, self.ncell, self.skin, self.offsets,
+                                    self.nbr)
+            if total <= len(self.nbr):
+                break
+            self.nbr = np.zeros(int(1.5 * total) + 16, np.int32)  # overflow: grow and redo
+            self.xi = np.zeros((len(self.nbr), 3))
+        if len(self.xi) != len(self.nbr):
+            self.xi = np.zeros((len(self.nbr), 3))
+        insert_history(a, b, springs, self.offsets, self.nbr, self.xi)
+        self.x0 = self.x.copy()
+        self.strain_at_build = self.boundary.strain_offset
+        self.chunks = balanced_chunks(self.offsets, self.threads)
+        self.members = np.nonzero(self.group >= 0)[0]
+        self.members = self.members[np.argsort(self.group[self.members], kind="stable")]
+        counts = np.bincount(self.group[self.members], minlength=len(self.groups))
+        self.group_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.timings["neighbour_s"] += _time.perf_counter() - t0
+        if not first:
+            self.timings["rebuilds"] += 1
+
+    def _kernel_args(self):
+        law = self.law
+        return (self.offsets, self.nbr, self.xi, self.x, self.v, self.w, self.radius, self.mass,
+                self.inv_mass, self.frozen, self.phase, law.law_i, law.law_f, law.friction,
+                law.damp, law.e_star, law.g_star, law.e_star_wall, law.g_star_wall,
+                self.boundary.params, self.dt, self.fbuf, self.tbuf, self.guard, self.walls,
+                self.xi_wall, self.wall_chunk)
+
+    def _prime_forces(self):
+        """Forces at the current state without moving (velocity Verlet needs them first)."""
+        forces_now(self.chunks, *self._kernel_args())
+        integrate(self.threads, True, 0.0, False, self.dt, self.x, self.v, self.w, self.f,
+                  self.torque, self.fbuf, self.tbuf, self.mass, self.inv_mass, self.inv_inertia,
+                  self.gravity, self.boundary.params, self.x0, self.report)
+
+    # ----------------------------------------------------------------- running
+    def run(self, n_steps: int, callback: Callable[[Simulation], None] | None = None,
+            every: int | None = None) -> None:
+        """Advance ``n_steps`` steps; call ``callback(self)`` after every ``every`` steps."""
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise InputError("n_steps", n_steps, ">= 0")
+        every = n_steps if every is None else int(every)
+        if callback is not None and every <= 0:
+            raise InputError("every", every, ">= 1")
+        numba.set_num_threads(self.threads)
+        done = 0
+        while done < n_steps:
+            seg = min(n_steps - done, every) if every > 0 else n_steps - done
+            self._advance(seg)
+            done += seg
+            if callback is not None:
+                callback(self)
+
+    def _advance(self, n_steps: int):
+        left = n_steps
+        law = self.law
+        while left > 0:
+            t0 = _time.perf_counter()
+            steps, status = advance(
+                left, _INTEGRATORS[self.integrator], self.dt, self.chunks, self.offsets,
+                self.nbr, self.xi, self.x, self.v, self.w, self.f, self.torque, self.fbuf,
+                self.tbuf, self.radius, self.mass, self.inv_mass, self.inv_inertia, self.frozen,
+                self.phase, law.law_i, law.law_f, law.friction, law.damp, law.e_star,
+                law.g_star, law.e_star_wall, law.g_star_wall, self.boundary.params,
+                self.gravity, self.walls, self.xi_wall, self.wall_chunk, self.wall_force,
+                self.groups_table, self.members, self.group_start, self.group_acc, self.x0,
+                self.skin, self.strain_at_build, self.max_overlap_fraction, self.guard,
+                self.report)
+            self.timings["advance_s"] += _time.perf_counter() - t0
+            self.timings["steps"] += steps
+            self.step_count += steps
+            self.time += steps * self.dt
+            left -= steps
+            if status == STATUS_OVERLAP:
+                self._raise_overlap()
+            if status == STATUS_NAN:
+                bad = ~np.all(np.isfinite(self.x) & np.isfinite(self.v), axis=1)
+                ids = self.id[bad][:5].tolist()
+                raise InstabilityError(
+                    f"step {self.step_count}: non-finite position or velocity of particles "
+                    f"{ids}; likely cause: dt = {self.dt:.4g} s too large (t_c = {self.t_c:.4g} s)"
+                    f" or a non-finite input")
+            if status == STATUS_REBUILD:
+                self._rebuild()
+
+    def _raise_overlap(self):
+        t = int(np.argmax(self.guard[:, GUARD_RATIO]))
+        ratio = self.guard[t, GUARD_RATIO]
+        i, j = int(self.guard[t, GUARD_I]), int(self.guard[t, GUARD_J])
+        who = (f"particles {self.id[i]} and {self.id[j]}" if j >= 0 else
+               f"particle {self.id[i]} and a planar wall")
+        raise InstabilityError(
+            f"step {self.step_count}: overlap of {who} reached {ratio:.4g} of the smaller "
+            f"diameter (limit {self.max_overlap_fraction:g}); likely causes: dt = {self.dt:.4g} s "
+            f"too large (t_c = {self.t_c:.4g} s), k_n = {self.law.k_n:.4g} N/m too soft for the "
+            f"confining pressure (k_n = 1e4 P d keeps overlaps ~1e-4 d), or particles generated "
+            f"overlapping")
+
+    # ----------------------------------------------------------------- rigid groups
+    def group_index(self, name: str) -> int:
+        for k, g in enumerate(self.groups):
+            if g.name == name:
+                return k
+        raise InputError("group", name, " | ".join(g.name for g in self.groups) or "no groups")
+
+    def set_group_velocity(self, name: str, vx=None, vy=None, vz=None) -> None:
+        """Impose a group's velocity components [m/s] (between run segments)."""
+        from granmix.engine.loop import G_VX
+
+        k = self.group_index(name)
+        for a, val in enumerate((vx, vy, vz)):
+            if val is not None:
+                self.groups_table[k, G_VX + a] = float(val)
+        sel = self.group == k
+        self.v[sel] = self.groups_table[k, G_VX:G_VX + 3]
+
+    def group_force(self, name: str) -> np.ndarray:
+        """Contact force on the group at the last step [N] (3,)."""
+        from granmix.engine.loop import G_FX
+
+        return self.groups_table[self.group_index(name), G_FX:G_FX + 3].copy()
+
+    def group_mean_force(self, name: str, reset: bool = False) -> np.ndarray:
+        """Mean contact force on the group over the steps since the last reset [N] (3,)."""
+        k = self.group_index(name)
+        acc = self.group_acc[k]
+        mean = acc[:3] / max(acc[3], 1.0)
+        if reset:
+            acc[:] = 0.0
+        return mean
+
+    def group_velocity(self, name: str) -> np.ndarray:
+        from granmix.engine.loop import G_VX
+
+        return self.groups_table[self.group_index(name), G_VX:G_VX + 3].copy()
+
+    # ----------------------------------------------------------------- observation
+    def mean_contact_number(self) -> float:
+        """Contacts per free particle Z = (2 n_free-free + n_free-frozen) / N_free."""
+        return float(count_contacts(self.offsets, self.nbr, self.x, self.radius, self.frozen,
+                                    self.boundary.params))
+
+    def frame(self) -> Frame:
+        """The current instant as a core Frame (particles in id order)."""
+        law = self.law
+        ci, cj, force, branch, point = contact_list(
+            self.offsets, self.nbr, self.xi, self.x, self.v, self.w, self.radius, self.inv_mass,
+            self.frozen, self.phase, law.law_i, law.law_f, law.friction, law.damp, law.e_star,
+            law.g_star, self.boundary.params, self.dt)
+        order = np.argsort(self.id, kind="stable")
+        row = np.empty(len(order), np.int64)
+        row[order] = np.arange(len(order))
+        particles = Particles(self.id[order], self.phase[order], self.radius[order],
+                              self.mass[order], self.x[order], self.v[order], self.w[order],
+                              self.frozen[order])
+        contacts = Contacts(row[ci], row[cj], force, branch, point)
+        walls = {}
+        for k, g in enumerate(self.groups):
+            sel = self.group == k
+            walls[f"{g.name}_y"] = float(self.x[sel, 1].mean()) if sel.any() else math.nan
+            walls[f"{g.name}_force"] = self.group_force(g.name)
+            walls[f"{g.name}_velocity"] = self.group_velocity(g.name)
+        for k, w in enumerate(self.boundary.walls):
+            walls[f"{w.name}_position"] = float(self.walls[k, PW_Y])
+            walls[f"{w.name}_force"] = self.wall_force[k].copy()
+        return Frame(self.time, self.boundary.box(), particles, contacts, walls)
+
+    @property
+    def n_pairs(self) -> int:
+        """Pairs in the neighbour list."""
+        return int(self.offsets[-1])
+
+    @property
+    def box_strain(self) -> float:
+        """Accumulated Lees-Edwards strain (unwrapped offset / Ly)."""
+        return self.boundary.params[BP_STRAIN_OFFSET] / self.boundary.params[BP_L + 1]
+
+    def memory_bytes(self) -> int:
+        """Bytes held in the engine's arrays."""
+        return int(sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray)))
+
+    # ----------------------------------------------------------------- restart
+    def export_state(self) -> dict:
+        """Everything needed to continue bit-identically: plain numpy arrays and scalars."""
+        return export_arrays(self)
+
+    @classmethod
+    def from_state(cls, data: dict, boundary: Boundary, law: CompiledLaw, **kwargs) -> Simulation:
+        """Continue from :meth:`export_state` output (same boundary walls, law, groups)."""
+        state = State(position=data["x"], velocity=data["v"], omega=data["w"],
+                      radius=data["radius"], mass=data["mass"], phase=data["phase"],
+                      frozen=data["frozen"], id=data["id"], group=data["group"])
+        kwargs.setdefault("dt", float(data["dt"]))
+        kwargs.setdefault("skin", float(data["skin"]))
+        kwargs.setdefault("integrator", str(data["integrator"]))
+        return cls(state, boundary, law, _restore=data, **kwargs)
