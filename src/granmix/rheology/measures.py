@@ -1,0 +1,335 @@
+"""Rheological measures from coarse-grained fields (SPEC.md section 7) and the run pipeline.
+
+Formulas (stress compression positive, ``sigma = sigma^k + sigma^c``; the symmetric part is used
+for shear components, since a sheared packing's contact stress is not exactly symmetric):
+
+- pressure ``P = tr(sigma) / 3``;
+- ``mu = sqrt(((sxx - syy) / 2)^2 + sxy^2) / P`` (the 2D x-y deviator, the paper's choice);
+  ``mu_3d = sqrt(s_ij s_ij / 2) / P`` on the full deviator; ``tau_over_P = |sxy| / P``;
+- granular temperature ``T = tr(sigma^k) / (3 rho)``;
+- shear rate ``gammadot = dV_x / dy``: a least-squares line through the bulk bins for simple
+  shear, the centred difference per bin for gravity and slope runs;
+- inertial number ``I = |gammadot| D43 / sqrt(P / rho_s)``; ``Theta = rho_s T / P``.
+
+Analysis modes (``MODES``): ``simple_shear`` (plane shear, no gravity: one bulk value per run,
+the average over y outside the wall exclusion zones, default 3 D43 from the walls'
+``bottom_y`` / ``top_y``); ``gravity`` and ``slope`` (local values per y bin in the region
+outside the exclusion zones; slope: the bottom half of the bed only); ``lees_edwards`` (bulk
+average over the whole periodic height). Bulk values are computed from the time-averaged fields;
+their standard errors come from block averaging the same measure computed snapshot by snapshot
+(:mod:`granmix.rheology.statistics`). For gravity and slope runs the scalar summary entries are
+averages over the analysed region (a convenience); the local values are ``summary["local"]``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from granmix.cg.pipeline import (
+    DEFAULT_CUTOFF_D43,
+    DEFAULT_N_BINS,
+    DEFAULT_WALL_EXCLUSION_D43,
+    profile_frames,
+    write_netcdf,
+)
+from granmix.core.errors import InputError
+from granmix.rheology.statistics import block_average, block_average_columns
+
+MEASURE_KEYS = ("mu", "mu_3d", "tau_over_P", "P", "phi", "I", "Theta", "T", "gammadot")
+MODES = ("simple_shear", "gravity", "slope", "lees_edwards")
+MEASURE_META = {
+    "P": ("Pa", "pressure tr(sigma)/3"),
+    "mu": ("1", "friction |sigma^D|/P, 2D x-y deviator"),
+    "mu_3d": ("1", "friction |sigma^D|/P, 3D deviator"),
+    "tau_over_P": ("1", "shear stress ratio |sigma_xy|/P"),
+    "T": ("m2 s-2", "granular temperature tr(sigma^k)/(3 rho)"),
+    "gammadot": ("s-1", "shear rate dV_x/dy"),
+    "phi": ("1", "solid fraction"),
+    "I": ("1", "inertial number |gammadot| D43 / sqrt(P/rho_s)"),
+    "Theta": ("1", "dimensionless temperature rho_s T / P"),
+}
+PROFILES_FILE = "profiles.nc"
+SUMMARY_FILE = "summary.json"
+SNAPSHOT_FILE = "snapshots.h5"
+GRAVITY_TOLERANCE = 1e-12  # |g| [m/s^2] below which a run has no gravity
+
+
+# ---------------------------------------------------------------------------- formulas
+def _sym_xy(sigma: np.ndarray) -> np.ndarray:
+    return 0.5 * (sigma[..., 0, 1] + sigma[..., 1, 0])
+
+
+def pressure(sigma) -> np.ndarray:
+    """P = tr(sigma) / 3 [Pa] of stress tensors (..., 3, 3) [Pa]."""
+    return np.trace(np.asarray(sigma), axis1=-2, axis2=-1) / 3.0
+
+
+def _ratio(num, den):
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+
+
+def friction_2d(sigma) -> np.ndarray:
+    """mu = sqrt(((sxx - syy)/2)^2 + sxy^2) / P (SPEC.md section 7, the paper's mu)."""
+    s = np.asarray(sigma)
+    dev = np.sqrt((0.5 * (s[..., 0, 0] - s[..., 1, 1])) ** 2 + _sym_xy(s) ** 2)
+    return _ratio(dev, pressure(s))
+
+
+def friction_3d(sigma) -> np.ndarray:
+    """mu_3d = sqrt(s_ij s_ij / 2) / P with s the deviator of the symmetric part of sigma."""
+    s = np.asarray(sigma)
+    sym = 0.5 * (s + np.swapaxes(s, -1, -2))
+    p = pressure(s)
+    dev = sym - p[..., None, None] * np.eye(3)
+    return _ratio(np.sqrt(0.5 * np.sum(dev * dev, axis=(-2, -1))), p)
+
+
+def shear_stress_ratio(sigma) -> np.ndarray:
+    """tau / P = |sxy| / P (symmetric part)."""
+    s = np.asarray(sigma)
+    return _ratio(np.abs(_sym_xy(s)), pressure(s))
+
+
+def granular_temperature(kinetic_stress, rho) -> np.ndarray:
+    """T = tr(sigma^k) / (3 rho) [m^2/s^2]."""
+    return _ratio(np.trace(np.asarray(kinetic_stress), axis1=-2, axis2=-1) / 3.0, np.asarray(rho))
+
+
+def shear_rate_fit(y, vx) -> float:
+    """Slope [1/s] of the least-squares line through (y [m], V_x [m/s]) (simple shear bulk)."""
+    y, vx = np.asarray(y, float), np.asarray(vx, float)
+    ok = np.isfinite(vx)
+    if ok.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(y[ok], vx[ok], 1)[0])
+
+
+def shear_rate_local(y, vx) -> np.ndarray:
+    """dV_x/dy [1/s] per bin by centred differences (one-sided at the ends)."""
+    return np.gradient(np.asarray(vx, float), np.asarray(y, float), axis=-1)
+
+
+def inertial_number(gammadot, d43: float, p, rho_s: float) -> np.ndarray:
+    """I = |gammadot| D43 / sqrt(P / rho_s) (rho_s: volume-weighted intrinsic density)."""
+    p = np.asarray(p, float)
+    with np.errstate(invalid="ignore"):
+        return _ratio(np.abs(gammadot) * d43, np.sqrt(np.where(p > 0, p, np.nan) / rho_s))
+
+
+def dimensionless_temperature(t, p, rho_s: float) -> np.ndarray:
+    """Theta = rho_s T / P."""
+    return _ratio(rho_s * np.asarray(t, float), np.asarray(p, float))
+
+
+def measures(rho, phi, vx_gradient, kinetic_stress, stress, d43: float, rho_s: float) -> dict:
+    """Every measure of ``MEASURE_KEYS`` from fields of matching leading shape."""
+    p = pressure(stress)
+    t = granular_temperature(kinetic_stress, rho)
+    return {"mu": friction_2d(stress), "mu_3d": friction_3d(stress),
+            "tau_over_P": shear_stress_ratio(stress), "P": p, "phi": np.asarray(phi, float),
+            "I": inertial_number(vx_gradient, d43, p, rho_s),
+            "Theta": dimensionless_temperature(t, p, rho_s), "T": t,
+            "gammadot": np.asarray(vx_gradient, float)}
+
+
+# ---------------------------------------------------------------------------- analysis region
+def infer_mode(attrs: dict) -> str:
+    """The analysis mode of a run from its metadata: geometry and gravity (SPEC.md section 4)."""
+    geometry = attrs.get("geometry", "plane_shear")
+    if geometry == "lees_edwards":
+        return "lees_edwards"
+    g = np.asarray(attrs.get("gravity", (0.0, 0.0, 0.0)), float).reshape(3)
+    if np.linalg.norm(g) < GRAVITY_TOLERANCE:
+        return "simple_shear"
+    return "slope" if abs(g[0]) > GRAVITY_TOLERANCE else "gravity"
+
+
+def analysis_mask(y, mode: str, bottom_y, top_y, exclusion: float) -> np.ndarray:
+    """Bins analysed: outside ``exclusion`` [m] from each wall; slope: bottom half of the bed."""
+    y = np.asarray(y, float)
+    if mode == "lees_edwards":
+        return np.ones(y.shape, bool)
+    if bottom_y is None or top_y is None:
+        raise InputError("frame.walls", "no bottom_y / top_y",
+                         f"wall positions for the {mode!r} analysis (SPEC.md section 7)")
+    hi = top_y - exclusion
+    if mode == "slope":
+        hi = min(hi, 0.5 * (bottom_y + top_y))
+    mask = (y >= bottom_y + exclusion) & (y <= hi)
+    if not mask.any():
+        raise InputError("wall_exclusion", exclusion,
+                         f"less than half the bed height {top_y - bottom_y:.4g} m")
+    return mask
+
+
+# ---------------------------------------------------------------------------- run analysis
+def _bulk_fields(rho, phi, mom, kin, con, mask):
+    """Average fields over the analysed bins (axis -1 of rho; tensors have 2 trailing axes)."""
+    def avg(a, tail):
+        return np.mean(np.compress(mask, a, axis=a.ndim - 1 - tail), axis=a.ndim - 1 - tail)
+    return avg(rho, 0), avg(phi, 0), avg(mom, 1), avg(kin, 2), avg(kin + con, 2)
+
+
+def _entry(value, stderr, converged=None) -> dict:
+    def clean(v):
+        v = float(v)
+        return v if math.isfinite(v) else None
+    out = {"value": clean(value), "stderr": clean(stderr)}
+    if converged is not None:
+        out["block_converged"] = bool(converged)
+    return out
+
+
+def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.Dataset, dict]:
+    """Measures of a coarse-grained run: the profiles Dataset and the summary dict.
+
+    Parameters
+    ----------
+    cg : CoarseGrainer
+        On a YGrid, with frames kept.
+    attrs : dict
+        Run metadata with ``D43`` [m] and ``rho_s`` [kg/m^3].
+    mode : str
+        One of ``MODES``.
+    wall_exclusion : float
+        Distance from each wall left out [m].
+    """
+    d43, rho_s = float(attrs["D43"]), float(attrs["rho_s"])
+    y = cg.grid.points
+    bottom, top = cg.mean_wall("bottom_y"), cg.mean_wall("top_y")
+    mask = analysis_mask(y, mode, bottom, top, wall_exclusion)
+    series = {n: cg.frame_series(n) for n in ("rho", "phi", "momentum", "kinetic_stress",
+                                              "contact_stress")}
+    rho_t, mom_t = series["rho"], series["momentum"]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vx_t = np.where(rho_t > 0, mom_t[..., 0] / rho_t, np.nan)
+    vx = cg.velocity[:, 0]
+
+    # profiles: time-averaged fields, local gradient; per-bin errors from per-frame measures
+    prof = measures(cg.density, cg.solid_fraction, shear_rate_local(y, vx), cg.kinetic_stress,
+                    cg.stress, d43, rho_s)
+    prof_t = measures(rho_t, series["phi"], shear_rate_local(y, vx_t), series["kinetic_stress"],
+                      series["kinetic_stress"] + series["contact_stress"], d43, rho_s)
+    prof_err = {k: block_average_columns(v)[1] for k, v in prof_t.items()}
+
+    # bulk: fields averaged over the analysed bins, shear rate from a line through them
+    fields = _bulk_fields(cg.density, cg.solid_fraction, cg.momentum_density, cg.kinetic_stress,
+                          cg.contact_stress, mask)
+    bulk = measures(fields[0], fields[1], shear_rate_fit(y[mask], vx[mask]), fields[3],
+                    fields[4], d43, rho_s)
+    fields_t = _bulk_fields(rho_t, series["phi"], mom_t, series["kinetic_stress"],
+                            series["contact_stress"], mask)
+    rate_t = np.array([shear_rate_fit(y[mask], v[mask]) for v in vx_t])
+    bulk_t = measures(fields_t[0], fields_t[1], rate_t, fields_t[3], fields_t[4], d43, rho_s)
+    summary = {"mode": mode, "n_frames": cg.n_frames, "D43": d43, "rho_s": rho_s,
+               "cutoff": cg.cutoff, "kernel": cg.kernel, "kernel_std_per_axis": cg.kernel_std,
+               "wall_exclusion": wall_exclusion,
+               "y_analysed": [float(y[mask].min()), float(y[mask].max())],
+               "errors": "block averaging over snapshots (granmix.rheology.statistics)"}
+    for key in MEASURE_KEYS:
+        finite = np.isfinite(bulk_t[key])
+        if finite.all():
+            r = block_average(bulk_t[key])
+            summary[key] = _entry(bulk[key], r.stderr, r.converged)
+        else:
+            summary[key] = _entry(bulk[key], float("nan"), False)
+    if mode in ("gravity", "slope"):
+        summary["local"] = {"y": y[mask].tolist()}
+        for key in MEASURE_KEYS:
+            summary["local"][key] = {
+                "value": [_entry(v, 0.0)["value"] for v in prof[key][mask]],
+                "stderr": [_entry(v, 0.0)["value"] for v in prof_err[key][mask]]}
+
+    ds = cg.to_dataset(include_frames=True)
+    for key in MEASURE_KEYS:
+        units, long_name = MEASURE_META[key]
+        if key != "phi":  # phi is already a coarse-grained field of the dataset
+            ds[key] = ("y", prof[key], {"units": units, "long_name": long_name})
+        ds[f"{key}_stderr"] = ("y", prof_err[key],
+                               {"units": units, "long_name": f"standard error of {key} "
+                                                             "(block averaging over frames)"})
+    ds["analysed"] = ("y", mask.astype(np.int8),
+                      {"units": "1", "long_name": "1 where the bin is in the analysed region"})
+    ds.attrs.update({"mode": mode, "D43": d43, "rho_s": rho_s, "wall_exclusion": wall_exclusion,
+                     "wall_exclusion_units": "m"})
+    if bottom is not None and top is not None:
+        ds.attrs.update({"bottom_y": bottom, "top_y": top})
+    return ds, summary
+
+
+def _analysis_defaults(attrs: dict) -> dict:
+    config = attrs.get("config") or {}
+    analysis = config.get("analysis", {}) if isinstance(config, dict) else {}
+    return analysis if isinstance(analysis, dict) else {}
+
+
+def coarse_grain_frames(frames, attrs: dict, *, cutoff: float | None = None,
+                        n_bins: int | None = None, wall_exclusion: float | None = None,
+                        geometry: str | None = None) -> tuple[xr.Dataset, dict]:
+    """Coarse-grain frames of one run and measure them (no files).
+
+    Parameters
+    ----------
+    frames : iterable of Frame-like
+    attrs : dict
+        Run metadata: ``D43`` [m], ``rho_s`` [kg/m^3], ``geometry``, ``gravity`` (3,) [m/s^2],
+        optionally ``config`` with an ``analysis`` section (cutoff, wall_exclusion, n_bins).
+    cutoff : float, optional
+        Lucy cutoff [D43]; default the run's config, else 2 (SPEC.md section 6).
+    n_bins : int, optional
+        y bins; default the run's config, else 50.
+    wall_exclusion : float, optional
+        [D43] left out next to each wall; default the run's config, else 3.
+    geometry : str, optional
+        Analysis mode, one of ``MODES``; default inferred from ``geometry`` and ``gravity``.
+    """
+    for key in ("D43", "rho_s"):
+        if key not in attrs or not float(attrs[key]) > 0:
+            raise InputError(f"snapshot attrs.{key}", attrs.get(key), "> 0 (SI units)")
+    defaults = _analysis_defaults(attrs)
+    cutoff = float(defaults.get("cutoff", DEFAULT_CUTOFF_D43) if cutoff is None else cutoff)
+    n_bins = int(defaults.get("n_bins", DEFAULT_N_BINS) if n_bins is None else n_bins)
+    exclusion = float(defaults.get("wall_exclusion", DEFAULT_WALL_EXCLUSION_D43)
+                      if wall_exclusion is None else wall_exclusion)
+    if not cutoff > 0:
+        raise InputError("cutoff", cutoff, "> 0 D43")
+    if not exclusion >= 0:
+        raise InputError("wall_exclusion", exclusion, ">= 0 D43")
+    mode = infer_mode(attrs) if geometry is None else geometry
+    if mode not in MODES:
+        raise InputError("geometry", mode, f"one of {MODES}")
+    d43 = float(attrs["D43"])
+    cg = profile_frames(frames, cutoff=cutoff * d43, n_bins=n_bins)
+    ds, summary = summarize(cg, attrs, mode=mode, wall_exclusion=exclusion * d43)
+    summary.update({"cutoff_D43": cutoff, "wall_exclusion_D43": exclusion, "n_bins": n_bins})
+    ds.attrs.update({"kernel_cutoff_D43": cutoff, "wall_exclusion_D43": exclusion})
+    return ds, summary
+
+
+def coarse_grain_run(run_dir, *, cutoff: float | None = None, n_bins: int | None = None,
+                     wall_exclusion: float | None = None,
+                     geometry: str | None = None) -> tuple[xr.Dataset, dict]:
+    """Coarse-grain a run folder: read ``DIR/snapshots.h5``, write ``DIR/profiles.nc`` and
+    ``DIR/summary.json`` (both atomically). Arguments as :func:`coarse_grain_frames`.
+
+    Returns
+    -------
+    (xarray.Dataset, dict)
+        The profiles (time-averaged fields, measure profiles and their errors, per-frame fields)
+        and the summary (``MEASURE_KEYS``, each ``{"value", "stderr"}`` in SI units).
+    """
+    from granmix.snapshots import atomic_write_json, open_snapshots
+
+    run_dir = Path(run_dir)
+    with open_snapshots(run_dir / SNAPSHOT_FILE) as reader:
+        ds, summary = coarse_grain_frames(iter(reader), dict(reader.attrs), cutoff=cutoff,
+                                          n_bins=n_bins, wall_exclusion=wall_exclusion,
+                                          geometry=geometry)
+    write_netcdf(ds, run_dir / PROFILES_FILE)
+    atomic_write_json(run_dir / SUMMARY_FILE, summary)
+    return ds, summary
