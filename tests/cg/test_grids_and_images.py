@@ -18,7 +18,8 @@ def _fields(frame, grid):
 @pytest.mark.parametrize("periodic_y", [False, True])
 def test_y_profile_equals_xz_average_of_3d_fields(systems, periodic_y):
     frame = systems.random_packing(n=150, seed=5, periodic_y=periodic_y,
-                                   xy_offset=0.37 * D if periodic_y else 0.0)
+                                   xy_offset=0.37 * D if periodic_y else 0.0,
+                                   shear_velocity=0.6 if periodic_y else 0.0)
     ny = 12
     prof = _fields(frame, YGrid(0.0, frame.box.hi[1], ny))
     full = _fields(frame, Grid3D.from_box(frame.box, (32, ny, 24)))

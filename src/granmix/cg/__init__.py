@@ -7,6 +7,7 @@ planar profiles, via the Lucy kernel's exact marginal) or a :class:`Grid3D`.
 from granmix.cg.coarse_grainer import CoarseGrainer
 from granmix.cg.grids import Grid3D, YGrid
 from granmix.cg.kernels import kernel_std, lucy_line, lucy_marginal, lucy_marginal_line, lucy_psi
+from granmix.cg.pipeline import profile_frames, write_netcdf
 
 __all__ = [
     "CoarseGrainer",
@@ -17,4 +18,6 @@ __all__ = [
     "lucy_marginal",
     "lucy_marginal_line",
     "lucy_psi",
+    "profile_frames",
+    "write_netcdf",
 ]
