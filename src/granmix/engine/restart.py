@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 _ARRAYS = ("x", "v", "w", "f", "torque", "radius", "mass", "phase", "frozen", "id", "group",
-           "xi_wall", "x0", "walls", "wall_force", "groups_table", "group_acc")
+           "xi_wall", "x0", "walls", "wall_force_table", "groups_table", "group_acc")
 
 
 def export_arrays(sim) -> dict:

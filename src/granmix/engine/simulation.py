@@ -43,6 +43,7 @@ from granmix.engine.rigid import group_tables
 from granmix.engine.state import RigidGroup, State
 from granmix.engine.timestep import DT_FACTOR, check_time_step, contact_duration
 
+PARTICLES_PER_THREAD = 2000
 _INTEGRATORS = {"euler": INTEGRATOR_EULER, "verlet": INTEGRATOR_VERLET}
 _PER_PARTICLE = ("x", "v", "w", "f", "torque", "radius", "mass", "inv_mass", "inv_inertia",
                  "phase", "frozen", "id", "group", "xi_wall")
@@ -61,7 +62,7 @@ class Simulation:
     integrator : 'euler' (symplectic Euler, MFIX default) | 'verlet' (velocity Verlet)
     skin : Verlet skin [m]; default 0.1 x the mean diameter of the free grains
     threads : number of threads (= force chunks; results are bit-identical for a given value);
-        default ``numba.get_num_threads()``
+        default ``min(numba.get_num_threads(), N // 2000)``, at least 1
     max_overlap_fraction : the run stops with InstabilityError when an overlap exceeds this
         fraction of the smaller diameter (default 0.05)
     groups : rigid groups, index k for particles with ``state.group == k``
@@ -87,7 +88,10 @@ class Simulation:
         self.integrator = integrator
         self.max_overlap_fraction = float(max_overlap_fraction)
         self.gravity = np.array(gravity, dtype=np.float64).reshape(3)
-        self.threads = int(threads or numba.get_num_threads())
+        # Auto: one thread per 2000 particles (a parallel region costs a few us, more when the
+        # machine is oversubscribed; small systems run faster on one thread).
+        auto = min(numba.get_num_threads(), max(1, len(state) // PARTICLES_PER_THREAD))
+        self.threads = int(threads or auto)
         if not 1 <= self.threads <= numba.config.NUMBA_NUM_THREADS:
             raise InputError("threads", threads, f"1..{numba.config.NUMBA_NUM_THREADS}")
         free = ~state.frozen
@@ -163,7 +167,7 @@ class Simulation:
         self.guard = np.zeros((nch, 3))
         self.report = np.zeros((nch, 2))
         self.wall_chunk = np.zeros((nch, len(self.walls), 3))
-        self.wall_force = np.zeros((len(self.walls), 3))
+        self.wall_force_table = np.zeros((len(self.walls), 3))
 
     # ----------------------------------------------------------------- neighbours
     def _rebuild(self, first: bool = False):
@@ -245,7 +249,7 @@ class Simulation:
                 self.tbuf, self.radius, self.mass, self.inv_mass, self.inv_inertia, self.frozen,
                 self.phase, law.law_i, law.law_f, law.friction, law.damp, law.e_star,
                 law.g_star, law.e_star_wall, law.g_star_wall, self.boundary.params,
-                self.gravity, self.walls, self.xi_wall, self.wall_chunk, self.wall_force,
+                self.gravity, self.walls, self.xi_wall, self.wall_chunk, self.wall_force_table,
                 self.groups_table, self.members, self.group_start, self.group_acc, self.x0,
                 self.skin, self.strain_at_build, self.max_overlap_fraction, self.guard,
                 self.report)
@@ -318,6 +322,14 @@ class Simulation:
         return self.groups_table[self.group_index(name), G_VX:G_VX + 3].copy()
 
     # ----------------------------------------------------------------- observation
+    def wall_force(self, name: str) -> np.ndarray:
+        """Force exerted by the grains on planar wall ``name`` at the last step [N] (3,)."""
+        for k, w in enumerate(self.boundary.walls):
+            if w.name == name:
+                return self.wall_force_table[k].copy()
+        raise InputError("wall", name, " | ".join(w.name for w in self.boundary.walls)
+                         or "no planar walls")
+
     def mean_contact_number(self) -> float:
         """Contacts per free particle Z = (2 n_free-free + n_free-frozen) / N_free."""
         return float(count_contacts(self.offsets, self.nbr, self.x, self.radius, self.frozen,
@@ -345,7 +357,7 @@ class Simulation:
             walls[f"{g.name}_velocity"] = self.group_velocity(g.name)
         for k, w in enumerate(self.boundary.walls):
             walls[f"{w.name}_position"] = float(self.walls[k, PW_Y])
-            walls[f"{w.name}_force"] = self.wall_force[k].copy()
+            walls[f"{w.name}_force"] = self.wall_force_table[k].copy()
         return Frame(self.time, self.boundary.box(), particles, contacts, walls)
 
     @property
