@@ -51,12 +51,11 @@ def png_size(path: Path) -> tuple[int, int]:
 def two(tmp_path_factory):
     table, refs = two_sweeps()
     out = tmp_path_factory.mktemp("two")
-    return table, refs, out, write_figures(table, None, out, references=refs)
+    # PNG only here (rendering dominates the test time); PDF is checked on a smaller set below
+    return table, refs, out, write_figures(table, None, out, formats=("png",), references=refs)
 
 
-def test_every_figure_in_both_formats(two):
-    _, _, out, paths = two
-    assert [p.name for p in paths] == [f"{n}.{f}" for n in FIGURES for f in ("png", "pdf")]
+def check_files(paths, out):
     for path in paths:
         assert path.parent == out and path.stat().st_size > 10_000  # a drawn figure, not blank
         if path.suffix == ".pdf":
@@ -66,18 +65,20 @@ def test_every_figure_in_both_formats(two):
             assert png_size(path) == (round(w), round(h))
 
 
+def test_every_figure_is_written(two):
+    _, _, out, paths = two
+    assert [p.name for p in paths] == [f"{n}.png" for n in FIGURES]
+    check_files(paths, out)
+
+
 def test_without_theta_the_scaling_figures_are_skipped(tmp_path):
-    table = sweep(MONO, "mono", n=8)[["I", "mu", "phi"]]  # no errors, no Theta, no label
-    paths = write_figures(table, None, tmp_path, formats=("png",))
-    assert [p.stem for p in paths] == ["mu_phi_of_I", "parity_paper_model", "parity_fit"]
-    assert all(png_size(p) == tuple(round(v) for v in EXPECTED_SIZE[p.stem]) for p in paths)
-
-
-def test_a_single_fit_dict_is_accepted(tmp_path):
-    table = sweep(MONO, "mono", n=8)
-    fit = fit_by_label(table)["mono"]
-    paths = write_figures(table, fit, tmp_path, formats=("pdf",))
-    assert len(paths) == len(FIGURES) and all(p.suffix == ".pdf" for p in paths)
+    # no errors, no Theta, no label; a single sweep's fit dict is accepted as it is
+    table = sweep(MONO, "mono", n=8)[["I", "mu", "phi"]]
+    fit = fit_by_label(table)["data"]
+    paths = write_figures(table, fit, tmp_path)
+    names = ["mu_phi_of_I", "parity_paper_model", "parity_fit"]
+    assert [p.name for p in paths] == [f"{n}.{f}" for n in names for f in ("png", "pdf")]
+    check_files(paths, tmp_path)
 
 
 def test_mu_phi_figure_draws_each_sweep_its_fit_and_the_paper_curve():

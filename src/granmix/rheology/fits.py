@@ -48,7 +48,7 @@ PHIC_MAX = 0.74  # [-] upper bound of phic: the densest packing of equal spheres
 MU_NAMES = ("mu1", "mu2", "I0")
 PHI_NAMES = ("phic", "a", "gamma")
 _EFFECTIVE_VARIANCE_ITERATIONS = 20
-_EFFECTIVE_VARIANCE_RTOL = 1e-9
+_EFFECTIVE_VARIANCE_RTOL = 1e-7  # parameter change that ends the effective-variance loop
 
 
 class FitError(GranmixError, RuntimeError):
@@ -198,11 +198,24 @@ def finish_fit(law: str, names: Sequence[str], values, raw_cov, residuals, sigma
         at_bound=tuple(at_bound))
 
 
-def _weighted_linear_start(columns, y, w):
-    """Weighted linear least squares y ~ columns @ beta; returns (beta, chi2)."""
-    A = np.column_stack(columns) * w[:, None]
-    beta, *_ = np.linalg.lstsq(A, y * w, rcond=None)
-    return beta, float(np.sum((A @ beta - y * w) ** 2))
+def _line_fits(G, y, w):
+    """Weighted straight lines y ~ b0 + b1 g for every row g of G (shape (k, n)), in closed
+    form; returns (b0, b1, chi2), each of shape (k,) (NaN where a row is degenerate)."""
+    w2 = w**2
+    Sw, Sy = w2.sum(), (w2 * y).sum()
+    Sg, Sgg, Sgy = (G * w2).sum(1), (G**2 * w2).sum(1), (G * (w2 * y)).sum(1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b1 = (Sw * Sgy - Sg * Sy) / (Sw * Sgg - Sg**2)
+        b0 = (Sy - b1 * Sg) / Sw
+        chi2 = (w2 * (y - b0[:, None] - b1[:, None] * G) ** 2).sum(1)
+    return b0, b1, chi2
+
+
+def _best(chi2, ok):
+    """Index of the lowest chi2 among the admissible rows, or None."""
+    chi2 = np.where(ok & np.isfinite(chi2), chi2, np.inf)
+    k = int(np.argmin(chi2))
+    return k if np.isfinite(chi2[k]) else None
 
 
 def _curve_fit(law, model, derivative, x, y, sigma_y, sigma_x, p0, bounds):
@@ -265,15 +278,13 @@ def mu_start(I, mu, mu_err=None) -> tuple[float, float, float]:
     """Starting (mu1, mu2, I0) from the data by variable projection over a log grid of I0."""
     w = np.ones_like(I) if mu_err is None else 1.0 / mu_err
     lI = np.log10(I)
-    best = None
-    for I0 in np.logspace(lI.min() - 2.0, lI.max() + 2.0, 161):
-        (mu1, dmu), chi2 = _weighted_linear_start([np.ones_like(I), I / (I + I0)], mu, w)
-        if mu1 > 0 and dmu > 0 and (best is None or chi2 < best[0]):
-            best = (chi2, mu1, dmu, I0)
-    if best is None:  # no increasing law fits: start flat and let the bounds act
+    I0 = np.logspace(lI.min() - 2.0, lI.max() + 2.0, 161)
+    mu1, dmu, chi2 = _line_fits(I / (I + I0[:, None]), mu, w)
+    k = _best(chi2, (mu1 > 0) & (dmu > 0))
+    if k is None:  # no increasing law fits: start flat and let the bounds act
         lo = max(float(np.min(mu)), 1e-3)
         return lo, lo + max(float(np.ptp(mu)), 0.1 * lo), float(np.median(I))
-    _, mu1, dmu, I0 = best
+    mu1, dmu, I0 = mu1[k], dmu[k], I0[k]
     return float(mu1), float(mu1 + dmu), float(I0)
 
 
@@ -321,15 +332,13 @@ def _phi_slope(I, phic, a, gamma):
 def phi_start(I, phi, phi_err=None) -> tuple[float, float, float]:
     """Starting (phic, a, gamma) from the data by variable projection over a grid of gamma."""
     w = np.ones_like(I) if phi_err is None else 1.0 / phi_err
-    best = None
-    for gamma in np.linspace(0.05, 3.0, 119):
-        (phic, a), chi2 = _weighted_linear_start([np.ones_like(I), -(I**gamma)], phi, w)
-        if 0 < phic < PHIC_MAX and a > 0 and (best is None or chi2 < best[0]):
-            best = (chi2, phic, a, gamma)
-    if best is None:
+    gamma = np.linspace(0.05, 3.0, 119)
+    phic, minus_a, chi2 = _line_fits(I ** gamma[:, None], phi, w)
+    k = _best(chi2, (phic > 0) & (phic < PHIC_MAX) & (minus_a < 0))
+    if k is None:
         phic = min(max(float(np.max(phi)), 0.05), 0.7)
         return phic, 0.1, 1.0
-    _, phic, a, gamma = best
+    phic, a, gamma = phic[k], -minus_a[k], gamma[k]
     return float(phic), float(a), float(gamma)
 
 
