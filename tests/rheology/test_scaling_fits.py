@@ -157,6 +157,15 @@ def test_fit_rheology_without_errors_or_theta():
     assert out["phic"]["value"] == pytest.approx(MONODISPERSE.phic, rel=1e-7)
 
 
+def test_fit_rheology_reads_another_temperature_column():
+    tab = _table().rename(columns={"Theta": "Theta_x"})
+    out = fit_rheology(tab, theta_column="Theta_x")
+    assert out["theta_column"] == "Theta_x"
+    for name, c in zip(CUBIC_NAMES, MODIFIED_CUBIC, strict=True):  # noise-free: exact
+        assert out["scaling"]["modified"]["p_fixed"][name]["value"] == pytest.approx(c, rel=1e-8)
+    assert fit_rheology(tab)["scaling"] is None
+
+
 def test_fit_by_label_separates_the_mixtures():
     out = fit_by_label(_table(labels=True))
     assert list(out) == list(MIXTURES)

@@ -255,8 +255,9 @@ def json_safe(obj):
     return obj
 
 
-def fit_rheology(table, *, mu_column: str = "mu", scaling: bool = True,
-                 p: float = SCALING_EXPONENT, inflate: bool = True) -> dict:
+def fit_rheology(table, *, mu_column: str = "mu", theta_column: str = "Theta",
+                 scaling: bool = True, p: float = SCALING_EXPONENT,
+                 inflate: bool = True) -> dict:
     """All fits of a results table: the content of ``fit.json``.
 
     Parameters
@@ -267,8 +268,12 @@ def fit_rheology(table, *, mu_column: str = "mu", scaling: bool = True,
         column is present and every value is finite and > 0 (the output notes when not).
     mu_column : str
         Which stress ratio to fit: ``"mu"`` (2D deviator, default), ``"mu_3d"``, ``"tau_over_P"``.
+    theta_column : str
+        Dimensionless temperature of the scaling laws: ``"Theta"`` (default) or another
+        column, e.g. one built on the x-component of T and the y-component of stress as in
+        Kim & Kamrin (paper Figs. S1-S3), when the results table provides it.
     scaling : bool
-        Also fit the scaling laws (needs ``Theta``).
+        Also fit the scaling laws (needs the ``theta_column``).
     p : float
         The fixed exponent of the scaling fits (a free-p fit is added when enough points).
 
@@ -295,11 +300,12 @@ def fit_rheology(table, *, mu_column: str = "mu", scaling: bool = True,
                  "n_points": int(I.size), "mu_column": mu_column,
                  "ci": {"level": CI_LEVEL, "method": "value +- t(0.975, n - p) stderr"},
                  "scaling": None, "mu_prediction": None}
-    Theta = _column(table, "Theta", required=False)
+    out["theta_column"] = theta_column
+    Theta = _column(table, theta_column, required=False)
     if scaling and Theta is None:
-        notes.append("no Theta column: scaling laws not fitted")
+        notes.append(f"no {theta_column} column: scaling laws not fitted")
     if scaling and Theta is not None:
-        errs = {"mu_err": mu_err, "Theta_err": _stderr(table, "Theta", notes),
+        errs = {"mu_err": mu_err, "Theta_err": _stderr(table, theta_column, notes),
                 "phi_err": phi_err}
         errs["I_err"] = I_err if any(e is not None for e in errs.values()) else None
         out["scaling"] = {}
