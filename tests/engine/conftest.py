@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import types
+
+# Test machines are shared: with OpenMP's default (spinning) wait policy a parallel region
+# costs ~1 ms when the other core is busy with someone else's process, ~30 us with "passive".
+# Must be set before libgomp starts (the first parallel kernel call).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np
 import pytest
