@@ -1,0 +1,203 @@
+"""shear-LE side by side: granmix (1 and 2 numba threads) against LAMMPS (1 and 2 MPI ranks).
+
+    .venv/bin/python benchmarks/vs_lammps.py --quick     # N = 4000 only, a few minutes
+    .venv/bin/python benchmarks/vs_lammps.py             # 500, 4000, 32000 and dense (phi 0.585)
+
+Same problem in both engines (:class:`granmix.campaign.bench.ShearLE`), same initial state (a
+LAMMPS data file read by both), same Verlet skin (0.1 d, granmix's default; LAMMPS was as fast
+or faster with it than with 0.05 or 0.2 d) and the same number of steps. LAMMPS runs
+``pair gran/hooke/history`` with ``gamma = eta / m*``, ``newton off`` (faster than on here),
+``fix nve/sphere`` and ``fix deform xy erate remap v``; granmix its default symplectic Euler.
+
+States. 4000: ``shared/bench/shear-le-4000.data``, already sheared to steady state at these
+parameters, so each engine runs ``--warmup`` untimed steps (compilation, first lists) and is then
+timed. 32000: that state tiled 2x2x2 (``granmix.setup.lammps_data.replicate``, shear profile
+continued across the copies). 500: ``benchmarks/data/shear-le-500.data``, made by LAMMPS (random
+grains at phi = 0.2, compressed to 0.58, sheared 2 strain units; see ``_lammps_shear.small_state``).
+Dense: ``benchmarks/data/shear-le-4000-phi0.585.data``, the shared state compressed affinely to
+phi = 0.585 and sheared 1 strain unit by LAMMPS (``_lammps_shear.dense_state``). Missing files are
+rebuilt.
+
+Rates are N x steps / wall of the fastest of ``--repeats`` timed runs (the machine is shared:
+slower repeats are other people's load). Z is counted the same way for both engines from the
+final state (``granmix.campaign.bench.contact_number``). The last line reads
+``ratio granmix/lammps N=4000 cores=2: <float>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from datetime import UTC, datetime
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from _lammps_env import lammps_status  # noqa: E402
+from _lammps_shear import base_commands, dense_state, run_job, small_state  # noqa: E402
+from granmix.campaign.bench import (  # noqa: E402
+    ShearLE,
+    contact_number,
+    load_state,
+    machine_info,
+    results_table,
+    shared_state_path,
+    time_engine,
+)
+from granmix.setup.lammps_data import read_lammps_data, write_lammps_data  # noqa: E402
+
+DATA = HERE / "data"
+RESULTS = HERE / "results"
+SKIN_D = 0.1  # Verlet skin / d for both engines
+
+
+def state_file(case: str, problem: ShearLE, tmp: Path) -> Path:
+    """Data file of a case, building it if missing (see the module docstring)."""
+    if case == "4000":
+        return shared_state_path()
+    if case == "32000":
+        path = tmp / "shear-le-32000.data"
+        write_lammps_data(path, load_state(32000, problem))
+        return path
+    if case == "500":
+        path = DATA / "shear-le-500.data"
+        if not path.exists():
+            DATA.mkdir(exist_ok=True)
+            small_state(problem, path, 500)
+        return path
+    if case == "dense":
+        path = DATA / "shear-le-4000-phi0.585.data"
+        if not path.exists():
+            DATA.mkdir(exist_ok=True)
+            dense_state(problem, shared_state_path(), path, 0.585, ranks=2,
+                        skin=SKIN_D * problem.diameter)
+        return path
+    raise SystemExit(f"unknown case {case!r}")
+
+
+def time_lammps(path: Path, problem: ShearLE, *, ranks: int, steps: int, repeats: int,
+                warmup: int, tmp: Path, omp_threads: int = 0) -> dict:
+    """LAMMPS on shear-LE from ``path``: ``warmup`` untimed steps then ``repeats`` x ``steps``."""
+    final = tmp / f"lammps-final-{ranks}-{omp_threads}.data"
+    runs = [{"label": "warmup", "steps": warmup}] + [
+        {"label": f"timed{k}", "steps": steps} for k in range(repeats)]
+    res = run_job(base_commands(problem, path, skin=SKIN_D * problem.diameter, newton="off"),
+                  runs, ranks=ranks, omp_threads=omp_threads,
+                  after=[f"write_data {final} nocoeff"])
+    loops = res["loop_s"][1:] if len(res["loop_s"]) == len(runs) else [
+        r["wall_s"] for r in res["runs"][1:]]
+    data = read_lammps_data(final)
+    n = res["natoms"]
+    return {
+        "engine": "lammps" + ("-omp" if omp_threads else ""), "n": n, "ranks": ranks,
+        "threads": omp_threads or ranks, "steps": steps, "repeats": repeats, "wall_s": loops,
+        "rate": n * steps / min(loops), "phi": data.volume_fraction,
+        "Z": contact_number(data.position, data.radius, data.lo, data.hi, data.tilt[0]),
+        "Z_engine": res["runs"][-1]["Z"], "breakdown_percent": res["breakdown"],
+        "neighbor_builds": res["neighbor_builds"][1:], "setup_s": res["setup_s"],
+    }
+
+
+def main(argv=None) -> float:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="N = 4000 only")
+    parser.add_argument("--steps", type=int, default=None, help="timed steps per repeat")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--warmup", type=int, default=1000)
+    parser.add_argument("--cases", nargs="*", default=None,
+                        help="subset of 500 4000 32000 dense (default: all; --quick: 4000)")
+    parser.add_argument("--omp", action="store_true", help="also LAMMPS with 2 OpenMP threads")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args(argv)
+    ok, why = lammps_status()
+    if not ok:
+        raise SystemExit(f"LAMMPS unavailable: {why}")
+    problem = ShearLE()
+    cases = args.cases or (["4000"] if args.quick else ["500", "4000", "32000", "dense"])
+    machine = machine_info()
+    print(f"# {why}; {machine['cpu']}, {machine['cores']} cores, load {machine['loadavg']}",
+          flush=True)
+    results = []
+    with tempfile.TemporaryDirectory(prefix="granmix-vs-lammps-") as tmp:
+        tmp = Path(tmp)
+        for case in cases:
+            path = state_file(case, problem, tmp)
+            data = read_lammps_data(path)
+            # about 1e8 particle-steps per repeat (~10 s at 1e7/s), at least 2000 steps
+            steps = args.steps or max(2000, int(1e8 // len(data) // 1000 * 1000))
+            for cores in (1, 2):
+                g = time_engine(data, problem, threads=cores, steps=steps, repeats=args.repeats,
+                                warmup=args.warmup, skin=SKIN_D * problem.diameter)
+                lmp = time_lammps(path, problem, ranks=cores, steps=steps, repeats=args.repeats,
+                                  warmup=args.warmup, tmp=tmp)
+                for r in (g, lmp):
+                    r.update(case=case, cores=cores)
+                    results.append(r)
+                    print(_line(r), flush=True)
+            if args.omp:
+                r = time_lammps(path, problem, ranks=1, omp_threads=2, steps=steps,
+                                repeats=args.repeats, warmup=args.warmup, tmp=tmp)
+                r.update(case=case, cores=2)
+                results.append(r)
+                print(_line(r), flush=True)
+    ratios = _ratios(results)
+    machine["loadavg_end"] = machine_info()["loadavg"]
+    _save(args.out, args.quick, problem, machine, why, results, ratios)
+    from rich.console import Console
+
+    Console(width=120).print(results_table(results))
+    for (case, cores), ratio in sorted(ratios.items()):
+        print(f"ratio granmix/lammps case={case} cores={cores}: {ratio:.3f}")
+    ratio = ratios.get(("4000", 2), float("nan"))
+    print(f"ratio granmix/lammps N=4000 cores=2: {ratio:.3f}")
+    return ratio
+
+
+def _line(r: dict) -> str:
+    extra = ""
+    if r["engine"] == "granmix":
+        extra = " ".join(f"{k}={100 * r[k]:.0f}%" for k in
+                         ("forces_fraction", "integrate_fraction", "neighbour_fraction") if k in r)
+        extra += f" mem={r['bytes_per_particle']:.0f}B/particle rebuilds={r['rebuilds']}"
+    else:
+        extra = " ".join(f"{k}={v:.0f}%" for k, v in r["breakdown_percent"].items())
+        extra += f" nbuilds={r['neighbor_builds']}"
+    return (f"{r['engine']:<10} case={r['case']:<5} N={r['n']:<6} cores={r['cores']} "
+            f"rate={r['rate']:.3e} particle-steps/s Z={r['Z']:.2f} {extra}")
+
+
+def _ratios(results: list[dict]) -> dict:
+    best = {}
+    for r in results:
+        if r["engine"] in ("granmix", "lammps"):
+            best[(r["engine"], r["case"], r["cores"])] = r["rate"]
+    return {(case, cores): rate / best[("lammps", case, cores)]
+            for (engine, case, cores), rate in best.items()
+            if engine == "granmix" and ("lammps", case, cores) in best}
+
+
+def _save(out: Path, quick: bool, problem, machine, version, results, ratios):
+    from dataclasses import asdict
+
+    out.mkdir(parents=True, exist_ok=True)
+    stamp = datetime.now(UTC)
+    name = f"vs_lammps-{stamp:%Y%m%d-%H%M}{'-quick' if quick else ''}"
+    doc = {"benchmark": "shear-LE vs LAMMPS", "date": stamp.isoformat(timespec="seconds"),
+           "lammps": version, "machine": machine,
+           "problem": {**asdict(problem), "dt": problem.dt, "shear_rate": problem.shear_rate,
+                       "skin_over_d": SKIN_D},
+           "results": results,
+           "ratios": {f"case={c} cores={k}": v for (c, k), v in sorted(ratios.items())}}
+    (out / f"{name}.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    lines = [f"# {doc['benchmark']} {doc['date']} {version}",
+             f"# machine: {machine}"] + [_line(r) for r in results] + [
+        f"ratio granmix/lammps case={c} cores={k}: {v:.3f}" for (c, k), v in
+        sorted(ratios.items())]
+    (out / f"{name}.txt").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
