@@ -1,0 +1,107 @@
+"""Lees-Edwards boundary: the imposed profile develops, and contacts keep their springs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+def test_dilute_sheared_gas_develops_linear_profile(kit):
+    """A hot gas with no mean flow in a Lees-Edwards box: momentum enters only through the
+    sheared images and collisions, and the x-velocity profile becomes linear with slope
+    gammadot.
+
+    phi = 0.1 (mean free path ~ 1.2 d, box ~ 9 d), thermal speed 1 m/s above the velocity jump
+    U = 0.5 m/s, so momentum diffuses across the box in a few strain units; e = 1, mu = 0 keep
+    the gas hot. The slope is fitted to all particles sampled over the second half of 8 strain
+    units (~100 particles x 40 samples, a few per cent statistical error).
+    """
+    mix = kit.mono(e=1.0, mu=0.0)
+    law = kit.law_for(mix, 1e4, tangential="none")
+    state, box = kit.lattice_gas(5, 0.1, seed=5, speed=1.0, y="lees_edwards")
+    ly = box.lengths[1]
+    gammadot = 0.5 / ly
+    box.shear_rate = gammadot
+    # Soft grains in a hot gas: tail collisions overlap by ~6 % of d, harmless here.
+    sim = kit.Simulation(state, box, law, threads=1, max_overlap_fraction=0.2)
+    t_run = 8.0 / gammadot
+    ys, vxs = [], []
+
+    def sample(s):
+        if s.time > 0.5 * t_run:
+            p = s.frame().particles
+            ys.append(p.position[:, 1] - box.lo[1] - 0.5 * ly)
+            vxs.append(p.velocity[:, 0])
+
+    sim.run(int(t_run / sim.dt), callback=sample, every=int(0.1 / gammadot / sim.dt))
+    y = np.concatenate(ys)
+    vx = np.concatenate(vxs)
+    slope, intercept = np.polyfit(y, vx, 1)
+    assert slope == pytest.approx(gammadot, rel=0.15)
+    assert abs(intercept) < 0.1 * gammadot * ly
+    # Linear, not just sheared: binned means follow the line within their noise.
+    bins = np.linspace(-0.5 * ly, 0.5 * ly, 5)
+    idx = np.digitize(y, bins) - 1
+    for b in range(4):
+        sel = idx == b
+        mid = 0.5 * (bins[b] + bins[b + 1])
+        assert vx[sel].mean() == pytest.approx(slope * mid + intercept, abs=0.15 * gammadot * ly)
+
+
+def _pair_run(kit, lees_edwards, n_steps=4000):
+    """A frozen grain i carrying a free grain j pressed onto it by gravity, sliding in x and
+    drifting together in +y.
+
+    In the Lees-Edwards run the pair straddles the top/bottom boundary and crosses it (i wraps
+    from the top to the bottom face, x and vx shifted); the reference runs the same relative
+    motion in the middle of a bounded box. The skin is tiny so the list is rebuilt many times
+    during the contact.
+    """
+    d, g, k_n = 0.005, 100.0, 1e5
+    gammadot, offset, length = 40.0, 0.013, 0.04
+    mix = kit.mono(d=d, e=0.6, mu=0.5)
+    law = kit.law_for(mix, k_n)
+    mass = 1050 * np.pi * d**3 / 6
+    n = np.array([0.2, 0.98, 0.05])
+    n /= np.linalg.norm(n)
+    rel = (d - mass * g * n[1] / k_n) * n  # near the static overlap: the contact persists
+    vi = np.array([-0.1, 0.05, 0.0])  # i slides under j
+    vj = np.array([0.0, 0.05, 0.0])
+    if lees_edwards:
+        box = kit.Boundary([0, 0, 0], [length] * 3, y="lees_edwards", shear_rate=gammadot,
+                           xy_offset=offset)
+        xi = np.array([0.02, length - 1e-4, 0.02])
+        # j's image above the top face is j at the bottom shifted by (+offset, +Ly), vx + U.
+        xj = xi + rel - np.array([offset, length, 0.0])
+        vj = vj - np.array([gammadot * length, 0.0, 0.0])
+    else:
+        box = kit.Boundary([0, 0, 0], [length] * 3, y="bounded")
+        xi = np.array([0.02, 0.5 * length, 0.02])
+        xj = xi + rel
+    st = kit.State.from_mixture([xi, xj], [0, 0], mix, velocity=[vi, vj],
+                                frozen=[True, False])
+    sim = kit.Simulation(st, box, law, skin=2e-6, threads=1, gravity=(0.0, -g, 0.0))
+    sim.run(1000)  # the initial contact settles (one small bounce) before sampling
+    forces = []
+
+    def on_free_grain(s):
+        c = s.frame().contacts
+        # Contact force on the free grain (id 1), whatever the pair's orientation.
+        forces.append([f if i == 1 else -f for i, f in zip(c.i, c.force, strict=True)])
+
+    sim.run(n_steps, callback=on_free_grain, every=100)
+    return sim, forces
+
+
+def test_contact_across_lees_edwards_boundary_keeps_history(kit):
+    ref, f_ref = _pair_run(kit, False)
+    le, f_le = _pair_run(kit, True)
+    assert le.timings["rebuilds"] > 20
+    assert all(len(f) == 1 for f in f_ref + f_le)  # in contact throughout
+    assert le.frame().particles.position[0, 1] < 0.01  # i wrapped to the bottom face
+    f_ref = np.concatenate(f_ref)
+    f_le = np.concatenate(f_le)
+    assert le.step_count * le.dt > 1e-4 / 0.05  # long enough for i to cross
+    assert np.abs(f_ref[:, 0]).min() > 0.1 * np.abs(f_ref[:, 1]).max()  # friction is loaded
+    # Same forces to round-off (the image arithmetic differs by ~1e-16 m in position).
+    np.testing.assert_allclose(f_le, f_ref, rtol=1e-6, atol=1e-9 * np.abs(f_ref).max())
