@@ -4,14 +4,15 @@ A layer is made in two dimensions: discs (the grains seen from above) are droppe
 the periodic Lx x Lz rectangle, as many as give the requested coverage (disc area / plate area),
 then moved apart by minimising their overlap energy (minimum image) until no two overlap.
 Working on the periodic rectangle from the start is what makes the seam invisible: a disc near
-x = Lx is separated from one near x = 0 exactly as from any other neighbour. All centres of the first layer lie in the
-plane ``y`` (the plane facing the flow, ``walls["bottom_y"]`` / ``["top_y"]`` of a Frame).
+x = Lx is separated from one near x = 0 exactly as from any other neighbour. All centres of the
+first layer lie in the plane ``y``: the plane facing the flow, ``walls["bottom_y"]`` and
+``walls["top_y"]`` of a Frame.
 
 Random monolayers with coverage up to about 0.84 (random close packing of discs) can be relaxed;
-the default 0.80 leaves holes much smaller than a grain. The optional second layer (SPEC.md
-section 4) is another relaxed monolayer, each grain lowered (behind the first layer, away from
-the flow) until it just touches the first-layer grains above it, so that it nests into and
-closes the holes of the first layer.
+the limit here is 0.82 (relaxation stays fast), and the default 0.80 leaves holes much smaller
+than a grain. The optional second layer (SPEC.md section 4) is another relaxed monolayer, each
+grain moved behind the first layer (away from the flow) until it just touches the first-layer
+grains in front of it, so that it nests into and closes the holes of the first layer.
 """
 
 from __future__ import annotations
