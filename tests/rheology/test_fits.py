@@ -172,6 +172,11 @@ def test_bounds_hold_on_flat_data():
     phi_fit = fit_phi_of_I(I, np.full(I.size, 0.8) + 0.001 * rng.standard_normal(I.size))
     assert 0 < phi_fit["phic"] <= 0.74 and phi_fit["a"] >= 0
     assert "phic" in phi_fit.at_bound
+    # phi rising with I (no phi(I) law): gamma would run off to infinity without its bound
+    rising = fit_phi_of_I(I, 0.5 + 0.01 * np.log10(I) + 0.001 * rng.standard_normal(I.size))
+    assert rising.at_bound and 0 < rising["gamma"] <= 10 and rising["a"] >= 0
+    for name in rising.at_bound:  # no interval on a bound
+        assert np.all(np.isnan(rising.ci95[name]))
 
 
 # ----------------------------------------------------------------------------- result object

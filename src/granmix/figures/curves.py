@@ -37,8 +37,9 @@ def _param_lines(fit: Mapping, names) -> list[str]:
     lines = ["fitted value [95 % CI]:"]
     for k in names:
         ci = fit[k].get("ci95")
-        lo, hi = ci if ci else (float("nan"), float("nan"))
-        lines.append(f"${_SYMBOLS[k]}$ = {fit[k]['value']:.4f} [{lo:.4f}, {hi:.4f}]")
+        interval = (f"[{ci[0]:.4f}, {ci[1]:.4f}]" if ci and None not in ci
+                    else "[no interval: fit on a bound]")
+        lines.append(f"${_SYMBOLS[k]}$ = {fit[k]['value']:.4f} {interval}")
     return lines
 
 
@@ -76,18 +77,20 @@ def plot_mu_phi_of_I(series: list[Series], fits: Mapping[str, Mapping],
                       label=s.label, **s.style()) for s in series]
     line_colour = series[0].colour if len(series) == 1 else "0.35"
     single_fit = fits.get(series[0].label) if len(series) == 1 else None
-    for ax, which, names in ((ax_mu, "mu", PARAM_NAMES[:3]), (ax_phi, "phi", PARAM_NAMES[3:])):
+    for ax, which, names in ((ax_mu, "mu", PARAM_NAMES[:3]),
+                             (ax_phi, "phi", PARAM_NAMES[3:])):
         several = "" if len(series) == 1 else " (colour of the sweep)"
         extra = [Line2D([], [], color=line_colour, lw=1.8, alpha=0.75,
                         label=FIT_LABELS[which] + several),
                  Line2D([], [], color="k" if one_reference else "0.35", lw=1.1, ls="--",
                         label=ref_text)]
         if fitted_params(single_fit) is not None:
-            # The fitted values go inside the legend box: mu(I) rises and phi(I) falls, so
-            # the legend's corner (upper left, lower left) is the one the data leave empty.
+            # The fitted values go inside the legend box, clear of the data.
             extra += [Line2D([], [], linestyle="none", label=text)
                       for text in _param_lines(single_fit, names)]
-        ax.legend(handles=handles + extra, loc="upper left" if which == "mu" else "lower left",
+        # "best": mu(I) rising and phi(I) falling leave the upper (lower) left empty, but
+        # data that do not follow the laws must not hide behind the legend either
+        ax.legend(handles=handles + extra, loc="best",
                   fontsize="small", framealpha=0.9, handlelength=1.8,
                   title=errorbar_note(series, "I", which), title_fontsize="small")
         ax.set_xscale("log")

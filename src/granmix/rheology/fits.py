@@ -1,7 +1,8 @@
 """Weighted fits of the paper's rheology laws with 95 % confidence intervals (SPEC.md section 8).
 
 - mu(I) = mu1 + (mu2 - mu1) / (1 + I0 / I)   (paper eq. 8), with mu2 > mu1 > 0 and I0 > 0;
-- phi(I) = phic - a I^gamma                  (paper eq. 9), with 0 < phic < 0.74, a > 0, gamma > 0;
+- phi(I) = phic - a I^gamma                  (paper eq. 9), with 0 < phic < 0.74, a > 0 and
+  0 < gamma <= 10 (the upper bound only stops a runaway on data that do not follow the law);
 - the straight line of a parity plot (model against data) with its 95 % confidence band
   (paper Figs. 2-5).
 
@@ -34,6 +35,7 @@ Statistics (one policy for every fit here and in ``scaling_fits``)
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -45,6 +47,9 @@ from granmix.rheology.model import mu_of_I, phi_of_I
 
 CI_LEVEL = 0.95
 PHIC_MAX = 0.74  # [-] upper bound of phic: the densest packing of equal spheres (pi / sqrt 18)
+# [-] upper bound of gamma: measured exponents are 0.5-1.2; without a bound, data that do not
+# fall with I send gamma to infinity (a step beyond the data) and the fit never converges.
+GAMMA_MAX = 10.0
 MU_NAMES = ("mu1", "mu2", "I0")
 PHI_NAMES = ("phic", "a", "gamma")
 _EFFECTIVE_VARIANCE_ITERATIONS = 20
@@ -68,7 +73,8 @@ class FitResult:
     params : dict
         Fitted value of each parameter.
     ci95 : dict
-        (lo, hi) 95 % confidence interval of each parameter (t with ``dof`` degrees of freedom).
+        (lo, hi) 95 % confidence interval of each parameter (t with ``dof`` degrees of
+        freedom); (NaN, NaN) for a parameter on a bound.
     stderr : dict
         Standard error of each parameter (sqrt of the covariance diagonal).
     covariance : ndarray (p, p)
@@ -87,7 +93,8 @@ class FitResult:
     method : str
         ``"least_squares"``, ``"effective_variance"`` (errors in I too) or ``"linear"``.
     at_bound : tuple of str
-        Parameters that ended on a bound (their interval is not meaningful).
+        Parameters that ended on a bound, or that are undetermined because the amplitude they
+        shape did (I0 when mu2 = mu1, gamma when a = 0); their interval is NaN.
     """
 
     law: str
@@ -190,8 +197,9 @@ def finish_fit(law: str, names: Sequence[str], values, raw_cov, residuals, sigma
     return FitResult(
         law=law, names=tuple(names),
         params={k: float(v) for k, v in zip(names, values, strict=True)},
-        ci95={k: (float(v - h), float(v + h)) for k, v, h in zip(names, values, half,
-                                                                  strict=True)},
+        # A parameter on a bound has no meaningful interval: NaN (None in fit.json).
+        ci95={k: (float(v - h), float(v + h)) if k not in at_bound else (math.nan, math.nan)
+              for k, v, h in zip(names, values, half, strict=True)},
         stderr={k: float(s) for k, s in zip(names, se, strict=True)},
         covariance=cov, residuals=residuals, chi2_dof=chi2_dof, n=n, dof=dof,
         weighted=weighted, covariance_scale=float(scale), method=method,
@@ -245,9 +253,11 @@ def _curve_fit(law, model, derivative, x, y, sigma_y, sigma_x, p0, bounds):
     return beta, cov, y - model(x, *beta), sigma, method
 
 
-def _hit_bounds(names, beta, bounds, rtol=1e-9):
+def _hit_bounds(names, beta, bounds, tol=1e-6):
+    """Parameters within tol (absolute, and relative to the bound) of a bound: every
+    parameter here is O(0.1-1), so 1e-6 of it is not a physical value but a collapse."""
     lo, hi = (np.broadcast_to(np.asarray(b, dtype=float), beta.shape) for b in bounds)
-    span = np.maximum(np.abs(beta), 1e-12) * rtol
+    span = tol * np.maximum(1.0, np.abs(beta))
     hit = (np.abs(beta - lo) <= span) | (np.abs(hi - beta) <= span)
     return tuple(k for k, h in zip(names, hit, strict=True) if h)
 
@@ -262,6 +272,12 @@ def _prepare(law, I, y, y_name, y_err, I_err, n_params):
         raise InputError("I_err", "given alone", f"I_err together with {y_name}_err "
                          "(the effective variance adds the I errors to the y errors)")
     return I, y, y_err, I_err
+
+
+def _with_partner(at_bound: tuple[str, ...], amplitude: str, shape: str) -> tuple[str, ...]:
+    """When an amplitude collapses to its bound, the parameter that shapes it is undetermined
+    (zero column of the Jacobian, zero variance from the pseudo-inverse): no interval either."""
+    return at_bound + ((shape,) if amplitude in at_bound and shape not in at_bound else ())
 
 
 # ------------------------------------------------------------------ mu(I)
@@ -319,6 +335,7 @@ def fit_mu_of_I(I, mu, mu_err=None, I_err=None, p0=None, *, inflate: bool = True
     values = J @ beta
     at_bound = tuple({"dmu": "mu2"}.get(k, k)
                      for k in _hit_bounds(("mu1", "dmu", "I0"), beta, bounds))
+    at_bound = _with_partner(at_bound, "mu2", "I0")
     return finish_fit("mu(I)", MU_NAMES, values, J @ cov @ J.T, res, sigma, method=method,
                       inflate=inflate, at_bound=at_bound)
 
@@ -361,17 +378,21 @@ def fit_phi_of_I(I, phi, phi_err=None, I_err=None, p0=None, *,
 
     Returns
     -------
-    FitResult with parameters ``phic`` (0 < phic < 0.74), ``a`` > 0 and ``gamma`` > 0.
+    FitResult with parameters ``phic`` (0 < phic < 0.74), ``a`` > 0 and
+    0 < ``gamma`` <= 10 (a bound that only data without a phi(I) law reach: see
+    ``at_bound``).
     """
     I, phi, phi_err, I_err = _prepare("phi(I)", I, phi, "phi", phi_err, I_err, 3)
     start = phi_start(I, phi, phi_err) if p0 is None else tuple(map(float, p0))
-    if not (0 < start[0] < PHIC_MAX and start[1] > 0 and start[2] > 0):
-        raise InputError("p0", start, f"0 < phic < {PHIC_MAX}, a > 0, gamma > 0")
-    bounds = ([0.0, 0.0, 0.0], [PHIC_MAX, np.inf, np.inf])
+    if not (0 < start[0] < PHIC_MAX and start[1] > 0 and 0 < start[2] < GAMMA_MAX):
+        raise InputError("p0", start,
+                         f"0 < phic < {PHIC_MAX}, a > 0, 0 < gamma < {GAMMA_MAX}")
+    bounds = ([0.0, 0.0, 0.0], [PHIC_MAX, np.inf, GAMMA_MAX])
     beta, cov, res, sigma, method = _curve_fit("phi(I)", phi_of_I, _phi_slope, I, phi, phi_err,
                                                I_err, start, bounds)
     return finish_fit("phi(I)", PHI_NAMES, beta, cov, res, sigma, method=method,
-                      inflate=inflate, at_bound=_hit_bounds(PHI_NAMES, beta, bounds))
+                      inflate=inflate, at_bound=_with_partner(
+                          _hit_bounds(PHI_NAMES, beta, bounds), "a", "gamma"))
 
 
 def law_curve(result: FitResult) -> Callable[[np.ndarray], np.ndarray]:
