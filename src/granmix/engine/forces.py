@@ -82,9 +82,9 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
                 inv_r = 1.0 / r
                 nx, ny, nz = dx * inv_r, dy * inv_r, dz * inv_r
                 delta = rsum - r
-                ratio = delta / (2.0 * min(ri, rj))
-                if ratio > worst:
-                    worst, worst_i, worst_j = ratio, i, j
+                dmin = 2.0 * min(ri, rj)
+                if delta > worst * dmin:  # the division only for a new worst overlap
+                    worst, worst_i, worst_j = delta / dmin, i, j
                 a_i = 0.5 * r + (ri * ri - rj * rj) * 0.5 * inv_r
                 a_j = r - a_i
                 m_eff = 1.0 / (inv_mass[i] + inv_mass[j])

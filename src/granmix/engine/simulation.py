@@ -16,7 +16,7 @@ import numpy as np
 from granmix.core.errors import InputError, InstabilityError
 from granmix.core.frame import Contacts, Frame, Particles
 from granmix.engine.boundary import BP_L, BP_STRAIN_OFFSET, PW_Y, Boundary
-from granmix.engine.contact.law import CompiledLaw
+from granmix.engine.contact.law import CompiledLaw, ContactLaw, compile_contact_law
 from granmix.engine.contact.models import NORMAL_HOOKE
 from granmix.engine.forces import GUARD_I, GUARD_J, GUARD_RATIO
 from granmix.engine.integrate import integrate
@@ -127,6 +127,25 @@ class Simulation:
             self._rebuild(first=True)
             if self.integrator == "verlet":
                 self._prime_forces()
+
+    @classmethod
+    def from_mixture(cls, mixture, position, boundary: Boundary, *, k_n: float, phase=None,
+                     law: ContactLaw | None = None, velocity=None, omega=None, frozen=None,
+                     group=None, ids=None, friction_rule="mean", restitution=None,
+                     **kwargs) -> Simulation:
+        """Build state and law from arrays and a mixture in one call.
+
+        ``phase`` defaults to 0 for every particle; ``law`` to the MFIX default
+        :class:`ContactLaw`; ``k_n`` [N/m] (see :func:`granmix.engine.normal_stiffness`);
+        other keywords go to the constructor.
+        """
+        position = np.asarray(position, dtype=np.float64).reshape(-1, 3)
+        phase = np.zeros(len(position), np.int32) if phase is None else phase
+        state = State.from_mixture(position, phase, mixture, velocity=velocity, omega=omega,
+                                   frozen=frozen, group=group, ids=ids)
+        compiled = compile_contact_law(law or ContactLaw(), mixture, k_n,
+                                       friction_rule=friction_rule, restitution=restitution)
+        return cls(state, boundary, compiled, **kwargs)
 
     # ----------------------------------------------------------------- set-up
     def _min_contact_duration(self, state: State) -> float:
@@ -269,6 +288,13 @@ class Simulation:
                     f" or a non-finite input")
             if status == STATUS_REBUILD:
                 self._rebuild()
+
+    def profile(self, n_steps: int) -> dict:
+        """Run ``n_steps`` steps phase by phase and time each phase (see
+        :func:`granmix.engine.profiling.profile_steps`)."""
+        from granmix.engine.profiling import profile_steps
+
+        return profile_steps(self, n_steps)
 
     def _raise_overlap(self):
         t = int(np.argmax(self.guard[:, GUARD_RATIO]))

@@ -37,7 +37,7 @@ LI_NORMAL, LI_TANGENTIAL, LI_HISTORY, LI_ROLLING, LI_CLAMP = 0, 1, 2, 3, 4
 LF_KN, LF_KT_FACTOR, LF_ETAT_FACTOR, LF_MEW_R = 0, 1, 2, 3
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def normal_elastic(code, delta, k_n, k_hertz):
     """Elastic normal force magnitude [N] and the stiffness that scales the dashpot [N/m].
 
@@ -51,7 +51,7 @@ def normal_elastic(code, delta, k_n, k_hertz):
     return k_hertz * delta * s, k_hertz * s
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def normal_damping(damp_prefactor, m_eff, stiffness):
     """Normal dashpot eta_n [kg/s] = prefactor * sqrt(m* K).
 
@@ -63,7 +63,7 @@ def normal_damping(damp_prefactor, m_eff, stiffness):
     return damp_prefactor * math.sqrt(m_eff * stiffness)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def tangential_stiffness(code, k_n, kt_factor, g_star, r_eff, delta):
     """k_t [N/m]: ``kt_factor k_n`` (linear_history) or ``8 G* sqrt(R* delta)`` (mindlin)."""
     if code == TANGENTIAL_MINDLIN:
@@ -71,7 +71,7 @@ def tangential_stiffness(code, k_n, kt_factor, g_star, r_eff, delta):
     return kt_factor * k_n
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def tangential_force(history_code, k_t, eta_t, mu, fn_abs, nx, ny, nz, vtx, vty, vtz,
                      xi0, xi1, xi2, dt):
     """Tangential force on i [N] and the updated spring ``xi`` [m] (MFIX linear history).
@@ -110,7 +110,7 @@ def tangential_force(history_code, k_t, eta_t, mu, fn_abs, nx, ny, nz, vtx, vty,
     return ftx, fty, ftz, xi0, xi1, xi2
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def rolling_torque(code, mew_r, fn_elastic, wx, wy, wz):
     """MFIX rolling resistance torque on one particle [N m]: ``-MEW_R k_n delta_n w/|w|``."""
     if code == ROLLING_NONE:

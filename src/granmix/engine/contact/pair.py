@@ -26,7 +26,7 @@ from granmix.engine.contact.models import (
 )
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def contact_force(law_i, law_f, delta, nx, ny, nz, a_i, a_j, vx, vy, vz,
                   wix, wiy, wiz, wjx, wjy, wjz, m_eff, r_eff, e_star, g_star, mu, damp,
                   xi0, xi1, xi2, dt):
