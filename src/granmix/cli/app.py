@@ -39,7 +39,7 @@ def _root(
 
 def _register():
     # Sub-command modules register themselves on ``app`` when imported.
-    from granmix.cli import predict  # noqa: F401
+    from granmix.cli import analysis, predict, run, sweep  # noqa: F401
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,10 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         err_console.print("aborted", markup=False)
         return 130
-    except Exception as exc:  # click usage errors and the like
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
+    except Exception as exc:
+        # Usage errors of typer's click (typer vendors its own copy: duck-type them).
+        if hasattr(exc, "show") and hasattr(exc, "exit_code"):
             exc.show()
             return exc.exit_code
         raise

@@ -32,7 +32,7 @@ pressure = 2000.0               # P [Pa] held by the top-plate servo
 inertial_number = 0.1           # target I (or top_speed = ... [m/s])
 
 [protocol]
-compaction_time = 40.0          # [t_p] under P with shear off
+compaction_time = 30.0          # [t_p] under P with shear off
 ramp_strain = 0.2               # linear ramp of the plate speed [strain]
 steady_window_strain = 1.0      # drift window of the steady-state criterion [strain]
 steady_rel_tol = 0.05           # allowed drift between the window's halves [-]

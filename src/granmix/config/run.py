@@ -65,7 +65,7 @@ class StateConfig(_Section):
 class ProtocolConfig(_Section):
     """Compaction, ramp, steady-state detection (SPEC.md section 4)."""
 
-    compaction_time: float = Field(60.0, gt=0.0, le=1e6,
+    compaction_time: float = Field(30.0, gt=0.0, le=1e6,
                                    description="compaction under P, shear off [t_p]")
     ramp_strain: float = Field(0.2, ge=0.0, le=100.0,
                                description="linear ramp of V from 0 [strain]")

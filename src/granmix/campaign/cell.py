@@ -1,0 +1,199 @@
+"""Build the engine system of a RunConfig: the plane-shear cell of SPEC.md section 4.
+
+The geometry is :class:`granmix.setup.PlaneShearCell` (rough frozen-grain plates, a loose bed
+sized so that the compacted bed is about ``bed_height`` thick); here it becomes an engine
+Simulation: the bottom plate a fixed rigid group, the top plate a rigid group with the pressure
+servo. Gravity: none, along -y, or tilted by the slope angle from -y towards +x.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from granmix.config.run import RunConfig
+from granmix.core.errors import InputError
+from granmix.engine import (
+    Boundary,
+    ContactLaw,
+    PressureServo,
+    RigidGroup,
+    Simulation,
+    State,
+    compile_contact_law,
+    normal_stiffness,
+)
+from granmix.materials import Mixture
+from granmix.setup import PlaneShearCell
+from granmix.setup.state import GROUP_BOTTOM_PLATE, GROUP_TOP_PLATE
+
+APPROACH_SPEED_FACTOR = 0.5  # servo terminal speed v_c = 0.5 sqrt(P / rho_s) (see experiment)
+GROUP_BOTTOM, GROUP_TOP = 0, 1
+# Disc area fraction of each plate layer: dense enough that no grain passes (holes are smaller
+# than d_min), loose enough that random relaxation always converges in a small cell.
+PLATE_COVERAGE = 0.75
+SHEAR_DAMPING_FRACTION = 0.1  # servo damping in shear / in compaction (see Cell.servo)
+
+
+def gravity_vector(cfg: RunConfig) -> np.ndarray:
+    """g [m/s^2]: zero, (0, -g, 0), or tilted by the slope angle towards +x (SPEC.md 4)."""
+    c = cfg.cell
+    if c.gravity == "none":
+        return np.zeros(3)
+    if c.gravity == "vertical":
+        return np.array([0.0, -c.g, 0.0])
+    theta = math.radians(c.slope_angle)
+    return np.array([c.g * math.sin(theta), -c.g * math.cos(theta), 0.0])
+
+
+def stiffness_diameter(cfg: RunConfig, mixture: Mixture) -> float:
+    choice = cfg.engine.contact.stiffness_diameter
+    return {"D43": mixture.D43, "d_min": mixture.d_min, "d_max": mixture.d_max}[choice]
+
+
+def contact_law(cfg: RunConfig, mixture: Mixture):
+    c = cfg.engine.contact
+    spec = ContactLaw(normal=c.normal, history=c.history, clamp_normal=c.clamp_normal,
+                      kt_factor=c.kt_factor, etat_factor=c.etat_factor, mew_r=c.mew_r)
+    k_n = normal_stiffness(cfg.state.pressure, stiffness_diameter(cfg, mixture), c.kappa)
+    return compile_contact_law(spec, mixture, k_n, friction_rule=c.friction_rule,
+                               restitution=c.restitution)
+
+
+@dataclass
+class Cell:
+    """The built system and what the protocol needs to know about it."""
+
+    simulation: Simulation | None
+    mixture: Mixture
+    area: float
+    bottom_face_ids: np.ndarray
+    top_face_ids: np.ndarray
+    gravity: np.ndarray
+    cfg: RunConfig
+    group_of_id: np.ndarray
+    threads: int | None = None
+
+    def servo(self, phase: str) -> PressureServo:
+        """The top plate's pressure servo for a protocol phase.
+
+        Compaction: damping c = P A / v_c, so the plate approaches the loose bed at most at
+        v_c = 0.5 sqrt(P / rho_s). Shear: c / 10, because the time-mean force on the plate is
+        P A + c <v_y> (+ M dv/T): a small c keeps the pressure error from the bed's dilatancy
+        fluctuations small, and the grains' dashpots damp the plate's motion anyway.
+        """
+        P = self.cfg.state.pressure
+        v_c = APPROACH_SPEED_FACTOR * math.sqrt(P / self.mixture.rho_s)
+        damping = P * self.area / v_c
+        if phase != "compaction":
+            damping *= SHEAR_DAMPING_FRACTION
+        return PressureServo(pressure=P, area=self.area, direction=-1.0, mode="damped",
+                             damping=damping)
+
+    def make_simulation(self, state: State, boundary: Boundary, phase: str) -> Simulation:
+        groups = [RigidGroup("bottom"), RigidGroup("top", servo=self.servo(phase))]
+        law = contact_law(self.cfg, self.mixture)
+        e = self.cfg.engine
+        kwargs = dict(gravity=self.gravity, integrator=_INTEGRATORS[e.integrator],
+                      threads=self.threads, max_overlap_fraction=e.max_overlap_fraction,
+                      groups=groups, skin=e.skin * self.mixture.d_min)
+        sim = Simulation(state, boundary, law, **kwargs)
+        if e.dt_factor != 50.0:
+            sim = Simulation(state, boundary, law, dt=sim.t_c / e.dt_factor, **kwargs)
+        return sim
+
+    def start_shear(self) -> Simulation:
+        """Continue the compacted packing with the shear-phase servo.
+
+        The system is rebuilt from the current positions, velocities and spins; tangential
+        springs start again from zero (they are small in a packing at rest), a documented and
+        deterministic break between compaction and shear.
+        """
+        f = self.simulation.frame()
+        p = f.particles
+        state = State(position=p.position, velocity=p.velocity, omega=p.omega,
+                      radius=p.radius, mass=p.mass, phase=p.phase, frozen=p.frozen, id=p.id,
+                      group=self.group_of_id[p.id])
+        t = self.simulation.time
+        self.simulation = self.make_simulation(state, self.simulation.boundary, "shear")
+        self.simulation.time = t
+        return self.simulation
+
+    @property
+    def D43(self) -> float:
+        return self.mixture.D43
+
+    @property
+    def rho_s(self) -> float:
+        return self.mixture.rho_s
+
+    @property
+    def n_free(self) -> int:
+        return int((~self.simulation.frozen).sum())
+
+    @property
+    def n_frozen(self) -> int:
+        return int(self.simulation.frozen.sum())
+
+    def _face_y(self, ids, all_ids, y) -> float:
+        return float(y[np.isin(all_ids, ids)].mean())
+
+    def gap(self) -> float:
+        """Distance between the plates' flow-facing layers (centre planes) [m]."""
+        s = self.simulation
+        return (self._face_y(self.top_face_ids, s.id, s.x[:, 1])
+                - self._face_y(self.bottom_face_ids, s.id, s.x[:, 1]))
+
+    def bottom_face_y(self, frame) -> float:
+        p = frame.particles
+        return self._face_y(self.bottom_face_ids, p.id, p.position[:, 1])
+
+    def top_face_y(self, frame) -> float:
+        p = frame.particles
+        return self._face_y(self.top_face_ids, p.id, p.position[:, 1])
+
+    def snapshot_attrs(self, cfg: RunConfig) -> dict:
+        return {"D43": self.D43, "rho_s": self.rho_s, "geometry": cfg.cell.kind,
+                "gravity": self.gravity.tolist(), "config": cfg.resolved(),
+                "pressure": cfg.state.pressure, "k_n": self.simulation.law.k_n}
+
+
+def build_cell(cfg: RunConfig, *, threads: int | None = None) -> Cell:
+    """The plane-shear cell of ``cfg`` as an engine Simulation (not yet compacted)."""
+    if cfg.cell.kind != "plane_shear":
+        raise InputError("cell.kind", cfg.cell.kind,
+                         "'plane_shear' (the Lees-Edwards constant-pressure cell is not "
+                         "available yet: the engine has no box-height servo)")
+    mixture = cfg.mixture.to_mixture()
+    c = cfg.cell
+    D = mixture.D43
+    initial = PlaneShearCell(
+        mixture, Lx=c.length_x * D, Lz=c.length_z * D, bed_height=c.bed_height * D,
+        plate_sizes=c.plate_grains, plate_layers=c.plate_layers, plate_coverage=PLATE_COVERAGE,
+        phi_loose=c.initial_solid_fraction, seed=cfg.seed).build()
+    # Engine rigid groups: 0 = bottom plate, 1 = top plate; bed grains belong to none.
+    group = np.select([initial.group == GROUP_BOTTOM_PLATE, initial.group == GROUP_TOP_PLATE],
+                      [GROUP_BOTTOM, GROUP_TOP], -1).astype(np.int32)
+    face = {}
+    for name, g in (("bottom", GROUP_BOTTOM_PLATE), ("top", GROUP_TOP_PLATE)):
+        rows = initial.members(g)
+        # The layer facing the flow lies exactly on the plate's centre plane.
+        on_plane = np.abs(initial.position[rows, 1] - initial.walls[f"{name}_y"]) < 1e-9 * D
+        face[name] = initial.id[rows[on_plane]]
+    state = State.from_arrays(initial.position, initial.radius, mass=initial.mass,
+                              phase=initial.phase, frozen=initial.frozen, ids=initial.id,
+                              group=group)
+    box = initial.box
+    boundary = Boundary(box.lo, box.hi, y="bounded")
+    group_of_id = np.empty(len(initial.id), np.int32)
+    group_of_id[initial.id] = group
+    cell = Cell(None, mixture, box.lengths[0] * box.lengths[2], face["bottom"], face["top"],
+                gravity_vector(cfg), cfg, group_of_id, threads)
+    cell.simulation = cell.make_simulation(state, boundary, phase="compaction")
+    return cell
+
+
+_INTEGRATORS = {"symplectic_euler": "euler", "velocity_verlet": "verlet"}
+_INTEGRATORS = {"symplectic_euler": "euler", "velocity_verlet": "verlet"}

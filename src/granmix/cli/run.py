@@ -1,0 +1,40 @@
+"""``granmix run``: one shear-cell experiment from a config file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from granmix.cli.app import app
+from granmix.core.errors import InputError
+
+
+@app.command()
+def run(
+    config: Path = typer.Argument(None, help="Run config TOML (see --example)."),
+    out: Path = typer.Option(None, "--out", "-o", help="Output folder."),
+    example: str = typer.Option(None, "--example",
+                                help="Print an annotated example config (simple-shear)."),
+    force: bool = typer.Option(False, "--force", help="Overwrite a complete output."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from the newest checkpoint."),
+    threads: int = typer.Option(None, "--threads", help="numba threads (default: all cores)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
+):
+    """Run one shear-cell experiment: DIR/snapshots.h5 and DIR/run.json."""
+    if example is not None:
+        from granmix.config.examples import example as get_example
+
+        typer.echo(get_example(example), nl=False)
+        return
+    if config is None or out is None:
+        raise InputError("granmix run", None, "CONFIG.toml and --out DIR (or --example NAME)")
+    from granmix.campaign.experiment import run_experiment
+    from granmix.config.run import load_run_config
+
+    cfg = load_run_config(config)
+    info = run_experiment(cfg, out, force=force, resume=resume, threads=threads, quiet=quiet)
+    if not quiet:
+        typer.echo(f"wrote {Path(out) / 'snapshots.h5'} ({info['n_snapshots']} snapshots) and "
+                   f"{Path(out) / 'run.json'}; pressure error {info['pressure_error']:.2%}, "
+                   f"{info['particle_steps_per_second']:.3g} particle-steps/s")
