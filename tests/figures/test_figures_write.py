@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from granmix.core.errors import InputError
@@ -79,6 +80,15 @@ def test_without_theta_the_scaling_figures_are_skipped(tmp_path):
     names = ["mu_phi_of_I", "parity_paper_model", "parity_fit"]
     assert [p.name for p in paths] == [f"{n}.{f}" for n in names for f in ("png", "pdf")]
     check_files(paths, tmp_path)
+
+
+def test_a_sweep_that_cannot_be_fitted_is_drawn_without_fit(tmp_path):
+    table, refs = two_sweeps()
+    short = table[table.label == "mono 5 mm"].iloc[:3]  # 3 points: no fit of 3 parameters
+    table = pd.concat([table[table.label != "mono 5 mm"], short], ignore_index=True)
+    with pytest.warns(UserWarning, match="mono 5 mm: not fitted"):
+        paths = write_figures(table, None, tmp_path, formats=("png",), references=refs)
+    assert len(paths) == len(FIGURES)
 
 
 def test_mu_phi_figure_draws_each_sweep_its_fit_and_the_paper_curve():

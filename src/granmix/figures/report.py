@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
+from granmix.core.errors import GranmixError
 from granmix.figures.curves import fitted_params, plot_mu_phi_of_I
 from granmix.figures.parity import plot_parity
 from granmix.figures.scaling import plot_mu_prediction, plot_scaling
 from granmix.figures.style import FORMATS, reference_params, save, series_of
 from granmix.materials.mixture import Mixture
 from granmix.rheology.model import SCALING_EXPONENT, RheologyParams
-from granmix.rheology.scaling_fits import fit_by_label
+from granmix.rheology.scaling_fits import fit_rheology, table_labels
 
 #: File stems written by :func:`write_figures`, and what each shows.
 FIGURES = {
@@ -22,6 +24,19 @@ FIGURES = {
     "scaling_modified": "mu Theta^(1/6) / phi^2 vs I with eq. (35) (Figs. 7, 9b)",
     "mu_prediction": "mu from (I, Theta, phi) by eq. (35) vs DEM, 5 and 15 % lines (Fig. 8)",
 }
+
+
+def _fit_each(table, labels, *, label_column, mu_column, p) -> dict[str, dict]:
+    """Fit each label's rows; a sweep that cannot be fitted (too few points, a fit that does
+    not converge) is drawn without fit lines, with a warning, instead of stopping the rest."""
+    _, row_labels = table_labels(table, label_column)
+    fits = {}
+    for lab in labels:
+        try:
+            fits[lab] = fit_rheology(table[row_labels == lab], mu_column=mu_column, p=p)
+        except GranmixError as exc:
+            warnings.warn(f"{lab}: not fitted, drawn without fit ({exc})", stacklevel=3)
+    return fits
 
 
 def write_figures(table, fits: Mapping[str, Mapping] | None, out_dir, formats=FORMATS, *,
@@ -39,7 +54,8 @@ def write_figures(table, fits: Mapping[str, Mapping] | None, out_dir, formats=FO
         ``label`` column, else ``mixture``, else one sweep).
     fits : mapping label -> fit dict, or None
         The ``fit.json`` content of each label (:func:`granmix.rheology.scaling_fits.
-        fit_rheology`); a single sweep's fit dict is accepted as is. None: fitted here.
+        fit_rheology`); a single sweep's fit dict is accepted as is. None: fitted here (a
+        sweep that cannot be fitted is drawn without fit lines, with a warning).
     out_dir : path
         Created if missing.
     formats : tuple of {"png", "pdf"}
@@ -55,7 +71,7 @@ def write_figures(table, fits: Mapping[str, Mapping] | None, out_dir, formats=FO
     series = series_of(table, label_column=label_column, mu_column=mu_column)
     labels = [s.label for s in series]
     if fits is None:
-        fits = fit_by_label(table, label_column=label_column, mu_column=mu_column, p=p)
+        fits = _fit_each(table, labels, label_column=label_column, mu_column=mu_column, p=p)
     elif "mu1" in fits and len(labels) == 1:
         fits = {labels[0]: fits}
     refs = reference_params(references, labels)
