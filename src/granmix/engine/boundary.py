@@ -110,6 +110,12 @@ class Boundary:
         self.params[BP_STRAIN_OFFSET] = float(xy_offset)
         self.params[BP_OFFSET] = self.wrap_offset(float(xy_offset))
 
+    def copy(self) -> Boundary:
+        """An independent copy (a Simulation keeps its own, since its offset advances)."""
+        new = Boundary.__new__(Boundary)
+        new.y_mode, new.walls, new.params = self.y_mode, self.walls, self.params.copy()
+        return new
+
     # ----------------------------------------------------------------- state
     @property
     def lo(self) -> np.ndarray:

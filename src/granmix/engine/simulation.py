@@ -55,7 +55,8 @@ class Simulation:
     Parameters
     ----------
     state : State (copied)
-    boundary : Boundary (kept and updated: its Lees-Edwards offset grows during runs)
+    boundary : Boundary (copied: ``sim.boundary`` is this run's own, whose Lees-Edwards offset
+        grows during runs and whose ``shear_rate`` may be changed between segments)
     law : CompiledLaw (from :func:`granmix.engine.compile_contact_law`)
     dt : time step [s]; default ``t_c/50`` (hooke; required for hertz). Refused above ``t_c/10``.
     gravity : (3,) [m/s^2]
@@ -82,7 +83,7 @@ class Simulation:
                              f"< {law.n_phases} (phases of the compiled law)")
         if not 0 < max_overlap_fraction < 1:
             raise InputError("max_overlap_fraction", max_overlap_fraction, "(0, 1)")
-        self.boundary = boundary
+        self.boundary = boundary.copy()  # its Lees-Edwards offset advances with this run
         self.law = law
         self.groups = tuple(groups)
         self.integrator = integrator
