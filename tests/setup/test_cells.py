@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -77,6 +78,20 @@ def test_mixture_cell_with_two_layer_plates(checks):
     frame = s.to_frame()
     assert len(frame.particles) == len(s) and np.all(frame.particles.velocity == 0)
     assert frame.walls["top_y"] == s.walls["top_y"]
+
+
+def test_one_layer_plates_leak_small_grains_and_say_so():
+    """A single d_max layer at coverage 0.8 has holes of ~0.6-0.8 d_max (measured); 2 mm grains
+    pass through 5 mm plates, so build() warns; the nested second layer closes them."""
+    D = BI.D43
+    kw = {"Lx": 5 * D, "Lz": 5 * D, "bed_height": 4 * D, "plate_sizes": "d_max", "seed": 1}
+    with pytest.warns(RuntimeWarning, match="fall through; use plate_layers=2"):
+        s = PlaneShearCell(BI, **kw).build()
+    assert s.info["bottom_max_hole_diameter"] > BI.d_min
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s = PlaneShearCell(BI, plate_layers=2, **kw).build()
+    assert s.info["bottom_max_hole_diameter"] < BI.d_min
 
 
 def test_reproducible_from_seed():

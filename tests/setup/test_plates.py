@@ -71,8 +71,13 @@ def test_second_layer_nests_behind_and_closes_holes(facing, checks):
     assert plate.coverage == pytest.approx(0.75, abs=0.01)
     assert plate.projected_coverage > 0.9 > plate.coverage
     # the projected coverage agrees with an independent probe-grid estimate
-    hole = checks.hole_radius(_probes(L, 120), plate.position[:, [0, 2]], plate.radius, L)
+    probes = _probes(L, 120)
+    hole = checks.hole_radius(probes, plate.position[:, [0, 2]], plate.radius, L)
     assert np.mean(hole == 0) == pytest.approx(plate.projected_coverage, abs=0.01)
+    # largest hole of the union: both are grid estimates, each low by at most spacing/sqrt(2)
+    slack = 2 * (L[0] / 120 + BI.d_min / 10) / np.sqrt(2)
+    assert plate.max_hole_diameter == pytest.approx(2 * hole.max(), abs=slack)
+    assert plate.max_hole_diameter < BI.d_min  # two layers: no 2 mm grain falls through
     extent = plate.facing_extent
     assert extent == pytest.approx(0.05 + facing * plate.radius[one].max())
 

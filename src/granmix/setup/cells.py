@@ -16,6 +16,7 @@ compacts them under the confining pressure. The actual bed height comes out of t
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +83,16 @@ def _bed(mixture, Lx, Lz, height, phi_loose, phi_compacted, lo_y, periodic, rng)
     return phase, radius, mass, position, loose_height, solid / (Lx * Lz * loose_height)
 
 
+def _warn_if_leaky(bottom, top, d_min, layers):
+    """Warn when a plate has a hole wide enough for the smallest grains to fall through."""
+    hole = max(bottom.max_hole_diameter, top.max_hole_diameter)
+    if hole >= d_min:
+        hint = "use plate_layers=2" if layers == 1 else "raise plate_coverage"
+        warnings.warn(f"the rough plates have holes up to {hole:.3g} m wide, which grains of "
+                      f"d_min = {d_min:.3g} m can fall through; {hint}", RuntimeWarning,
+                      stacklevel=3)
+
+
 @dataclass(frozen=True)
 class PlaneShearCell:
     """The plane-shear cell of SPEC.md section 4 (paper Fig. 1), before compaction.
@@ -92,7 +103,9 @@ class PlaneShearCell:
     Lx, Lz : float [m], optional      periodic lengths; default 10 D43; at least 4 D43, 2 d_max
     bed_height : float [m], optional  compacted bed height (sets N); default 20 D43; >= 4 D43
     plate_sizes : {"mixture", "d_max"} plate grains from the mixture or all of d_max
-    plate_layers : {1, 2}             2: a nested second layer behind each plate
+    plate_layers : {1, 2}             2: a nested second layer behind each plate. A one-layer
+                                      plate at coverage 0.8 has holes of about 0.6-0.8 d_max:
+                                      mixtures with d_min below that need 2 (``build`` warns)
     plate_coverage : float            disc area / plate area of each layer, (0, 0.82]
     phi_loose : float                 solid fraction of the inserted bed, (0, 0.35]
     phi_compacted : float             expected solid fraction after compaction, <= 0.7405
@@ -154,6 +167,7 @@ class PlaneShearCell:
         y_top = bed_lo + loose_height + 0.5 * d_plate
         top = rough_plate(m, Lx, Lz, y_top, seed=rng_top, facing=-1, **plate_kw)
         n_bed = len(radius)
+        _warn_if_leaky(bottom, top, m.d_min, self.plate_layers)
         arrays = freeze_arrays(
             position=np.concatenate([position, bottom.position, top.position]),
             radius=np.concatenate([radius, bottom.radius, top.radius]),
@@ -169,6 +183,8 @@ class PlaneShearCell:
                 "bottom_coverage": bottom.coverage, "top_coverage": top.coverage,
                 "bottom_projected_coverage": bottom.projected_coverage,
                 "top_projected_coverage": top.projected_coverage,
+                "bottom_max_hole_diameter": bottom.max_hole_diameter,
+                "top_max_hole_diameter": top.max_hole_diameter,
                 "loose_bed_height": loose_height, "phi_inserted": phi_inserted,
                 "expected_bed_height": self.bed_height, "phi_compacted": self.phi_compacted,
                 "top_plate_mass": float(top.mass.sum()), "seed": self.seed}

@@ -32,6 +32,7 @@ DEFAULT_COVERAGE = 0.80
 MAX_COVERAGE = 0.82  # below random close packing of discs (~0.84): relaxation converges
 PLATE_SIZES = ("mixture", "d_max")
 _SEPARATION_MARGIN = 1e-9  # relative: nested-layer grains end this much farther than touching
+HOLE_GRID_PER_D_MIN = 10  # probe spacing d_min / 10 for coverage and hole estimates
 _RELAX_MARGIN = 1e-3  # relative overshoot of each push: converges in far fewer sweeps
 _MAX_ROUNDS = 30
 
@@ -48,7 +49,10 @@ class RoughPlate:
     facing : int             +1 if the flow is above the plate (bottom plate), -1 below (top)
     coverage : float [-]     disc area of layer 1 / (Lx Lz) (exact: the discs do not overlap)
     projected_coverage : float [-]  area covered by the union of all layers' discs / (Lx Lz),
-                              estimated on a grid of spacing d_min / 20
+                              estimated on a grid of spacing d_min / 10 (exact for one layer)
+    max_hole_diameter : float [m]  diameter of the largest circle free of discs in the union
+                              of the layers' projections (grid estimate, low by at most
+                              0.14 d_min): a grain of smaller diameter can fall through
     """
 
     position: np.ndarray
@@ -60,6 +64,7 @@ class RoughPlate:
     facing: int
     coverage: float
     projected_coverage: float
+    max_hole_diameter: float
 
     def __len__(self) -> int:
         return len(self.radius)
@@ -149,17 +154,24 @@ def relax_discs(xz: np.ndarray, radius: np.ndarray, lengths, max_rounds: int = _
                        f"rounds: lower the plate coverage (max {MAX_COVERAGE})")
 
 
-def _projected_coverage(xz_all, r_all, lengths, spacing):
+def survey_holes(xz, radius, lengths, spacing):
+    """Covered area fraction and largest hole of the discs' union, on a probe grid.
+
+    At each probe point of a periodic grid of the given spacing, the distance to the nearest
+    disc edge (negative inside a disc) is the minimum over its 12 nearest centres (exact for
+    moderate size ratios). Returns (covered fraction, largest empty-circle radius [m]); the grid
+    underestimates the largest hole by at most ``spacing / sqrt(2)``.
+    """
     L = np.asarray(lengths, dtype=np.float64)
-    nx, nz = (np.ceil(L / spacing).astype(int))
+    nx, nz = np.ceil(L / spacing).astype(int)
     gx = (np.arange(nx) + 0.5) * L[0] / nx
     gz = (np.arange(nz) + 0.5) * L[1] / nz
     grid = np.stack(np.meshgrid(gx, gz, indexing="ij"), axis=-1).reshape(-1, 2)
-    hits = KDTree(grid, boxsize=L).sparse_distance_matrix(
-        KDTree(np.mod(xz_all, L), boxsize=L), float(r_all.max()), output_type="ndarray")
-    covered = np.zeros(len(grid), dtype=bool)
-    covered[hits["i"][hits["v"] < r_all[hits["j"]]]] = True
-    return float(covered.mean())
+    k = min(12, len(radius))
+    dist, idx = KDTree(np.mod(xz, L), boxsize=L).query(grid, k=k)
+    dist, idx = dist.reshape(len(grid), k), idx.reshape(len(grid), k)
+    edge = np.min(dist - radius[idx], axis=1)
+    return float(np.mean(edge < 0.0)), float(max(edge.max(), 0.0))
 
 
 def rough_plate(mixture: Mixture, Lx: float, Lz: float, y: float, *, seed=0,
@@ -202,13 +214,14 @@ def rough_plate(mixture: Mixture, Lx: float, Lz: float, y: float, *, seed=0,
     position = np.column_stack([xz[:, 0], np.concatenate(ys), xz[:, 1]])
     first = layer == 1
     cover1 = float(np.sum(np.pi * radius[first] ** 2) / (Lx * Lz))
-    projected = cover1 if layers == 1 else _projected_coverage(
-        xz, radius, lengths, mixture.d_min / 20.0)
+    projected, hole = survey_holes(xz, radius, lengths, mixture.d_min / HOLE_GRID_PER_D_MIN)
+    if layers == 1:
+        projected = cover1  # exact for one layer
     for a in (position, radius, mass, phase, layer):
         a.setflags(write=False)
     return RoughPlate(position=position, radius=radius, mass=mass, phase=phase, layer=layer,
                       y=float(y), facing=int(facing), coverage=cover1,
-                      projected_coverage=projected)
+                      projected_coverage=projected, max_hole_diameter=2.0 * hole)
 
 
 def _nested_heights(xz1, r1, xz2, r2, lengths, y, facing):
