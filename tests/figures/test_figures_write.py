@@ -91,6 +91,14 @@ def test_a_sweep_that_cannot_be_fitted_is_drawn_without_fit(tmp_path):
     assert len(paths) == len(FIGURES)
 
 
+def test_a_sweep_with_missing_theta_leaves_the_scaling_figures():
+    table, _ = two_sweeps()
+    table.loc[3, "Theta"] = np.nan  # a row of the first sweep
+    with pytest.warns(UserWarning, match="Theta has missing"):
+        first, second = series_of(table)
+    assert first.Theta is None and second.Theta is not None
+
+
 def test_mu_phi_figure_draws_each_sweep_its_fit_and_the_paper_curve():
     table, refs = two_sweeps()
     series = series_of(table)

@@ -166,6 +166,13 @@ def test_fit_rheology_reads_another_temperature_column():
     assert fit_rheology(tab)["scaling"] is None
 
 
+def test_paper_cubic_is_not_judged_with_another_exponent():
+    out = fit_rheology(_table(), p=0.25)
+    assert out["scaling"]["modified"]["p_fixed"]["p"]["value"] == 0.25
+    assert set(out["mu_prediction"]) == {"fitted", "fitted_mu_below_0.75"}
+    assert "paper" in fit_rheology(_table())["mu_prediction"]
+
+
 def test_fit_by_label_separates_the_mixtures():
     out = fit_by_label(_table(labels=True))
     assert list(out) == list(MIXTURES)

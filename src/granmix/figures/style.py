@@ -6,6 +6,7 @@ backend (the Agg renderer writes PNG, the PDF backend PDF), safe in worker proce
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,6 +71,17 @@ def _errors(table, rows, name):
     return err
 
 
+def _usable_theta(table, rows, label):
+    """Theta of a sweep when every value is finite and > 0 (the scaling laws take its log),
+    else None with a warning: that sweep is left out of the scaling figures."""
+    theta = _values(table, rows, "Theta", False)
+    if theta is not None and not np.all(np.isfinite(theta) & (theta > 0)):
+        warnings.warn(f"{label}: Theta has missing or non-positive values; left out of the "
+                      "scaling figures", stacklevel=4)
+        return None
+    return theta
+
+
 def errorbar_note(series: Iterable[Series], *fields: str) -> str | None:
     """The legend title about error bars, or None when no series has any of these errors."""
     has = any(getattr(s, f"{f}_err") is not None for s in series for f in fields)
@@ -87,7 +99,7 @@ def series_of(table, *, label_column: str | None = None, mu_column: str = "mu") 
         out.append(Series(
             label=lab, colour=COLOURS[k % len(COLOURS)], marker=MARKERS[k % len(MARKERS)],
             I=_values(table, rows, "I", True), mu=_values(table, rows, mu_column, True),
-            phi=_values(table, rows, "phi", True), Theta=_values(table, rows, "Theta", False),
+            phi=_values(table, rows, "phi", True), Theta=_usable_theta(table, rows, lab),
             I_err=_errors(table, rows, "I"), mu_err=_errors(table, rows, mu_column),
             phi_err=_errors(table, rows, "phi"), Theta_err=_errors(table, rows, "Theta")))
     return out

@@ -60,7 +60,7 @@ class FitError(GranmixError, RuntimeError):
     """A fit did not converge; the message says which law and why."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # eq=False: arrays inside; identity equality and hash
 class FitResult:
     """Result of one least-squares fit.
 

@@ -282,8 +282,9 @@ def fit_rheology(table, *, mu_column: str = "mu", theta_column: str = "Theta",
     dict (JSON ready, NaN -> None): ``mu1, mu2, I0, phic, a, gamma`` as
     ``{"value", "ci95": [lo, hi]}``; ``quality`` of the mu and phi fits; ``scaling``:
     ``{law: {"p_fixed": {...}, "p_free": {...}}}`` with ``c3, c2, c1, c0, p`` entries;
-    ``mu_prediction``: :func:`mu_prediction_stats` of the modified law with the paper's and
-    with the fitted cubic, on all points and on mu < 0.75; ``notes``.
+    ``mu_prediction``: :func:`mu_prediction_stats` of the modified law with the paper's
+    (p = 1/6 only) and with the fitted cubic, on all points and on mu < 0.75
+    (keys ``paper``, ``paper_mu_below_0.75``, ``fitted``, ``fitted_mu_below_0.75``); ``notes``.
     """
     notes: list[str] = []
     I = _column(table, "I")
@@ -320,10 +321,13 @@ def fit_rheology(table, *, mu_column: str = "mu", theta_column: str = "Theta",
                 notes.append(f"{law}: p not fitted (needs more than 5 points)")
             out["scaling"][law] = entry
         fitted = tuple(out["scaling"]["modified"]["p_fixed"][k]["value"] for k in CUBIC_NAMES)
+        cubics = [("fitted", fitted)]
+        if abs(p - SCALING_EXPONENT) < 1e-12:  # the paper's cubic belongs to p = 1/6
+            cubics.insert(0, ("paper", MODIFIED_CUBIC))
         out["mu_prediction"] = {
             f"{which}{suffix}": mu_prediction_stats(I, mu, Theta, phi, law="modified",
                                                     coeffs=coeffs, p=p, mu_max=mu_max)
-            for which, coeffs in (("paper", MODIFIED_CUBIC), ("fitted", fitted))
+            for which, coeffs in cubics
             for suffix, mu_max in (("", None), ("_mu_below_0.75", PAPER_MU_LIMIT))}
     out["notes"] = notes
     return json_safe(out)
