@@ -189,3 +189,30 @@ def test_writer_into_a_file_in_place_of_a_folder(tmp_path, snap):
     blocker.write_text("not a folder")
     with pytest.raises(OutputPathError, match="cannot create"):
         SnapshotWriter(blocker / "run.h5", snap.run_attrs())
+
+
+READ_LIVE = textwrap.dedent("""
+    import sys
+    from granmix.snapshots import open_snapshots
+    with open_snapshots(sys.argv[1]) as r:
+        print(len(r), r[-1].time)
+""")
+
+
+def test_a_running_run_can_be_inspected(tmp_path, snap):
+    """While the writer holds the file (and its lock), readers in this process and in another
+    process see the complete snapshots so far."""
+    path = tmp_path / "run.h5"
+    with SnapshotWriter(path, snap.run_attrs()) as w:
+        w.write(snap.make_frame(0, time=0.0))
+        w.write(snap.make_frame(1, time=0.5))
+        with open_snapshots(path) as r:
+            assert len(r) == 2
+            snap.assert_frames_identical(r[1], snap.make_frame(1, time=0.5))
+        out = subprocess.run([sys.executable, "-c", READ_LIVE, str(path)], capture_output=True,
+                             text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        assert out.stdout.split() == ["2", "0.5"]
+        w.write(snap.make_frame(2, time=1.0))
+    with open_snapshots(path) as r:
+        assert len(r) == 3

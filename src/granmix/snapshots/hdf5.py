@@ -104,6 +104,19 @@ def _decode_attr(value):
     return value
 
 
+def _open_read_only(path: Path) -> h5py.File:
+    """Open without taking a file lock, so the finished snapshots of a running job (whose
+    writer holds the lock) can be read; if this process itself has the file open for writing,
+    HDF5 insists on the writer's locking setting, so try again with it."""
+    try:
+        return h5py.File(path, "r", locking=False)
+    except OSError as first:
+        try:
+            return h5py.File(path, "r")
+        except OSError:
+            raise first from None
+
+
 def _check_file(path: Path) -> h5py.File:
     """Open ``path`` read-only and check it is granmix snapshots, or raise SnapshotFormatError."""
     if not path.exists():
@@ -115,8 +128,7 @@ def _check_file(path: Path) -> h5py.File:
     try:
         if not h5py.is_hdf5(path):
             raise SnapshotFormatError(path, "is not an HDF5 file")
-        # No file locking: a finished snapshot of a running job can be inspected.
-        fh = h5py.File(path, "r", locking=False)
+        fh = _open_read_only(path)
     except SnapshotFormatError:
         raise
     except OSError as exc:

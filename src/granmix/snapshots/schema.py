@@ -25,7 +25,7 @@ from granmix.core.frame import Box, Contacts, Frame, Particles
 PARTICLE_FIELDS = ("id", "phase", "radius", "mass", "position", "velocity", "omega", "frozen")
 CONTACT_FIELDS = ("i", "j", "force", "branch", "point")
 COMPRESSIONS = ("gzip", "lzf", None)
-GZIP_LEVEL = 4  # zlib level: 4 is within a few % of 9 in size on DEM data, and much faster
+GZIP_LEVEL = 1  # measured: levels 1, 4, 6 give sizes within 1 % on float data; 1 is fastest
 
 COMPLETE_ATTR = "complete"
 
