@@ -16,6 +16,7 @@ from granmix.core.errors import InputError
 from granmix.figures import FIGURES, write_figures
 from granmix.figures.curves import plot_mu_phi_of_I
 from granmix.figures.parity import plot_parity
+from granmix.figures.report import fits_by_label
 from granmix.figures.scaling import plot_mu_prediction
 from granmix.figures.style import (
     DPI,
@@ -80,6 +81,13 @@ def test_without_theta_the_scaling_figures_are_skipped(tmp_path):
     names = ["mu_phi_of_I", "parity_paper_model", "parity_fit"]
     assert [p.name for p in paths] == [f"{n}.{f}" for n in names for f in ("png", "pdf")]
     check_files(paths, tmp_path)
+
+
+def test_fits_are_matched_to_sweeps():
+    fit = {"mu1": {"value": 0.46, "ci95": [0.45, 0.47]}}
+    assert fits_by_label(fit, ["mono"]) == {"mono": fit}
+    assert fits_by_label({"demo": fit}, ["mono"]) == {"mono": fit}  # one sweep, one fit
+    assert fits_by_label({"a": fit, "b": fit}, ["a", "b"]) == {"a": fit, "b": fit}
 
 
 def test_a_sweep_that_cannot_be_fitted_is_drawn_without_fit(tmp_path):

@@ -30,6 +30,7 @@ from granmix.rheology.scaling_fits import (
     fit_scaling,
     mu_prediction_stats,
     scaled_stress_ratio,
+    table_labels,
 )
 
 I_ONE = np.logspace(-3.0, 0.0, 12)
@@ -179,6 +180,14 @@ def test_fit_by_label_separates_the_mixtures():
     for label, params in MIXTURES.items():
         for name, value in params.as_dict().items():
             assert out[label][name]["value"] == pytest.approx(value, rel=1e-6)
+
+
+def test_labels_from_columns():
+    tab = pd.DataFrame({"I": [1.0, 2.0, 3.0], "label": [None, "", None],
+                        "mixture": ["a", None, "b"]})
+    assert table_labels(tab)[0] == "mixture"  # the all-empty label column says nothing
+    assert list(table_labels(tab)[1]) == ["a", "data", "b"]
+    assert list(table_labels(tab.drop(columns="mixture"))[1]) == ["data"] * 3
 
 
 def test_scaled_stress_ratio_matches_its_definition():

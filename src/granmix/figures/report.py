@@ -39,6 +39,16 @@ def _fit_each(table, labels, *, label_column, mu_column, p) -> dict[str, dict]:
     return fits
 
 
+def fits_by_label(fits: Mapping, labels: list[str]) -> dict:
+    """label -> fit dict. A single sweep takes a bare fit dict, or the only entry of a
+    one-entry mapping whatever its key; otherwise the keys must be the labels."""
+    if len(labels) == 1 and "mu1" in fits:
+        return {labels[0]: fits}
+    if len(labels) == 1 and len(fits) == 1:
+        return {labels[0]: next(iter(fits.values()))}
+    return dict(fits)
+
+
 def write_figures(table, fits: Mapping[str, Mapping] | None, out_dir, formats=FORMATS, *,
                   references: Mapping[str, Mixture | RheologyParams] | None = None,
                   label_column: str | None = None, mu_column: str = "mu",
@@ -72,8 +82,8 @@ def write_figures(table, fits: Mapping[str, Mapping] | None, out_dir, formats=FO
     labels = [s.label for s in series]
     if fits is None:
         fits = _fit_each(table, labels, label_column=label_column, mu_column=mu_column, p=p)
-    elif "mu1" in fits and len(labels) == 1:
-        fits = {labels[0]: fits}
+    else:
+        fits = fits_by_label(fits, labels)
     refs = reference_params(references, labels)
     out_dir = Path(out_dir)
     paths: list[Path] = []

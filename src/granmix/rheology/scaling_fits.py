@@ -334,13 +334,16 @@ def fit_rheology(table, *, mu_column: str = "mu", theta_column: str = "Theta",
 
 
 def table_labels(table, label_column: str | None = None) -> tuple[str, np.ndarray]:
-    """(column used, label of every row): ``label_column``, else ``label``, else ``mixture``,
-    else one label ``"data"``."""
+    """(column used, label of every row): ``label_column``, else ``label``, else ``mixture``
+    (a column left empty is skipped), else one label ``"data"``; missing labels read "data"."""
+    if label_column and label_column not in table.columns:
+        raise InputError("label_column", label_column, "a column of the results table")
     for col in ([label_column] if label_column else ["label", "mixture"]):
         if col in table.columns:
-            return col, table[col].astype(str).to_numpy()
-    if label_column:
-        raise InputError("label_column", label_column, "a column of the results table")
+            raw = table[col].to_numpy(dtype=object)
+            missing = np.array([v is None or v != v or str(v).strip() == "" for v in raw])
+            if label_column or not missing.all():  # an all-empty column says nothing
+                return col, np.where(missing, "data", raw.astype(str)).astype(str)
     return "", np.full(len(table), "data")
 
 
