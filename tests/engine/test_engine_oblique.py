@@ -112,3 +112,48 @@ def test_mfix_dem04_slip_then_roll(kit, mu):
     p = sim.frame().particles
     assert p.velocity[0, 0] / u0 == pytest.approx(5 / 7, rel=0.01)
     assert -p.omega[0, 2] * radius / u0 == pytest.approx(5 / 7, rel=0.01)
+
+
+@pytest.mark.parametrize("law_kwargs", [
+    dict(history="projected"),
+    dict(normal="hertz", tangential="mindlin", youngs_modulus=3.8e11, poisson_ratio=0.23),
+])
+def test_gross_sliding_holds_for_other_sub_models(kit, law_kwargs):
+    """The sliding formulas do not depend on the springs: LAMMPS-style projected history and
+    Hertz-Mindlin (C&O test 4's alumina) give them too; e from the measured normal rebound
+    (Hertz with coeff_restitution damping does not return the input e exactly)."""
+    th = math.radians(60.0)
+    vt, vn = V4 * math.sin(th), V4 * math.cos(th)
+    mix = kit.mono(d=2 * R4, rho=RHO4, mu=MU4, e=E4)
+    law = kit.law_for(mix, 1e6, **law_kwargs)
+    wall = kit.PlanarWall(0.0, "bottom", friction=MU4, restitution=E4)
+    st = kit.State.from_mixture([[0.0, R4, 0.0]], [0], mix, velocity=[[vt, -vn, 0.0]])
+    box = kit.Boundary([-0.05, -0.01, -0.05], [0.05, 0.05, 0.05], walls=[wall])
+    dt = 1e-8 if law_kwargs.get("normal") == "hertz" else None  # Hertz t_c ~ 1.2e-6 s here
+    sim = kit.Simulation(st, box, law, dt=dt)
+    sim.run(400 if dt is None else 1000)
+    assert sim.wall_force("bottom_wall")[1] == 0.0
+    p = sim.frame().particles
+    e_run = p.velocity[0, 1] / vn
+    assert 0.9 < e_run < 1.0
+    assert p.velocity[0, 0] / vt == pytest.approx(1 - MU4 * (1 + e_run) / math.tan(th), rel=0.02)
+    assert -p.omega[0, 2] == pytest.approx(2.5 * MU4 * (1 + e_run) * vn / R4, rel=0.02)
+
+
+def test_mfix_rolling_resistance_decelerates_rolling_sphere(kit):
+    """MEW_R torque -mew_r F_n w/|w| on a sphere rolling without slip: dv/dt = -5 mew_r g/(7R)."""
+    d, rho, g, mew_r, k_n, v0 = 1e-3, 1e4, 9.81, 1e-5, 1e3, 0.05
+    radius = d / 2
+    mix = kit.mono(d=d, rho=rho, mu=0.5, e=0.6)
+    law = kit.law_for(mix, k_n, rolling="mfix", mew_r=mew_r)
+    mass = rho * math.pi * d**3 / 6
+    wall = kit.PlanarWall(0.0, "bottom", friction=0.5, restitution=0.6)
+    st = kit.State.from_mixture([[0.0, radius - mass * g / k_n, 0.0]], [0], mix,
+                                velocity=[[v0, 0, 0]], omega=[[0, 0, -v0 / radius]])
+    box = kit.Boundary([-0.05, -0.01, -0.05], [0.05, 0.05, 0.05], walls=[wall])
+    sim = kit.Simulation(st, box, law, gravity=(0.0, -g, 0.0))
+    t, v = [], []
+    sim.run(int(0.02 / sim.dt), every=int(0.001 / sim.dt),
+            callback=lambda s: (t.append(s.time), v.append(s.frame().particles.velocity[0, 0])))
+    slope = np.polyfit(t, v, 1)[0]
+    assert slope == pytest.approx(-5 * mew_r * g / (7 * radius), rel=0.02)
