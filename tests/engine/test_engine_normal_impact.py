@@ -115,3 +115,18 @@ def test_hertz_chung_ooi_test1(kit):
     assert peak_f == pytest.approx(f_max, rel=0.01)
     assert steps * sim.dt == pytest.approx(t_c, rel=0.01)
     assert kit.relative_normal_speed(sim.frame()) == pytest.approx(v_rel, rel=1e-3)
+
+
+@pytest.mark.parametrize("e", [0.5, 0.8])
+def test_hertz_coeff_restitution_damping_returns_e(kit, e):
+    """LAMMPS ``damping coeff_restitution`` for Hertz, eta_n = sqrt(5) beta sqrt(m* k_hz
+    sqrt(delta)), returns the input e (C&O test 1 spheres at 20 m/s)."""
+    mix = kit.mono(d=0.02, rho=2800.0, e=e, mu=0.0)
+    law = kit.law_for(mix, 1.0, normal="hertz", tangential="none", youngs_modulus=4.8e10,
+                      poisson_ratio=0.2)
+    st = kit.State.from_mixture([[0.1, 0.1, 0.1], [0.12, 0.1, 0.1]], [0, 0], mix,
+                                velocity=[[10.0, 0, 0], [-10.0, 0, 0]])
+    box = kit.Boundary([0, 0, 0], [0.2] * 3, y="periodic")
+    sim = kit.Simulation(st, box, law, dt=4e-8, max_overlap_fraction=0.5)  # t_c ~ 7.6e-5 s
+    sim.run(3000)
+    assert kit.relative_normal_speed(sim.frame()) / 20.0 == pytest.approx(e, abs=1e-3)

@@ -107,8 +107,12 @@ def test_mfix_dem04_slip_then_roll(kit, mu):
     every = max(1, int(0.002 * t_s / sim.dt))  # sample slip velocity at 0.2 % of t_s
     sim.run(int(2.0 * t_s / sim.dt), callback=cb, every=every)
     t, vc = np.array(slip).T
-    k = int(np.argmax(vc <= 0.01 * u0))  # slip has ended (spring-scale residue below 1 % u0)
-    assert t[k] == pytest.approx(t_s, rel=0.01)
+    # Slip decays linearly (Coulomb friction); its zero crossing, from a fit to the sliding
+    # part, is t_s. A threshold test instead (vc < 1 % u0) would read 0.99 t_s by design.
+    sliding = vc > 0.05 * u0
+    fit = np.polyfit(t[sliding], vc[sliding], 1)
+    assert -fit[1] / fit[0] == pytest.approx(t_s, rel=0.01)
+    assert abs(vc[-1]) < 1e-3 * u0  # then it rolls (the stick-spring ringing has decayed)
     p = sim.frame().particles
     assert p.velocity[0, 0] / u0 == pytest.approx(5 / 7, rel=0.01)
     assert -p.omega[0, 2] * radius / u0 == pytest.approx(5 / 7, rel=0.01)

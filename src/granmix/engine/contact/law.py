@@ -8,7 +8,8 @@ Damping. Since m* is computed at each contact from the two particles' actual mas
 with many sizes works), ``eta_n = 2 beta_ij sqrt(m* k_n)`` is exact per pair; for monosized
 phases this equals MFIX's per-phase-pair ``DES_ETAN`` table. For hertz the dashpot is LAMMPS'
 ``damping coeff_restitution``: ``eta_n = sqrt(5) beta_ij sqrt(m* k_hz sqrt(delta))`` (Tsuji-type
-scaling with delta^(1/4); it does not return e exactly, see tests/engine for the measured e).
+scaling with delta^(1/4), independent of the impact speed; measured: e = 0.5 -> 0.4999,
+0.8 -> 0.8000 for C&O test 1 spheres, tests/engine).
 """
 
 from __future__ import annotations
