@@ -136,17 +136,22 @@ def relax_discs(xz: np.ndarray, radius: np.ndarray, lengths, max_rounds: int = _
     if len(radius) < 2:
         return xz * unit
     scale = 1.0 + _RELAX_MARGIN
+    skin = 0.5 * float(radius.min())
     for _ in range(max_rounds):
-        # skin of half a (largest) radius: the pair list stays valid while grains move less
-        pairs = KDTree(xz, boxsize=L).query_pairs(2.0 * scale + 0.5, output_type="ndarray")
+        pairs = KDTree(xz, boxsize=L).query_pairs(2.0 * scale + skin, output_type="ndarray")
         if len(pairs) == 0:
             return xz * unit
         i, j = pairs[:, 0], pairs[:, 1]
         contact = radius[i] + radius[j]
         delta = xz[j] - xz[i]
         delta -= L * np.rint(delta / L)
-        if np.all(np.hypot(delta[:, 0], delta[:, 1]) >= contact):
+        dist = np.hypot(delta[:, 0], delta[:, 1])
+        if np.all(dist >= contact):
             return xz * unit
+        # each pair within its own contact distance plus the skin: the list stays valid while
+        # grains move less than skin / 2; a pair missed beyond that is caught next round
+        keep = dist < contact * scale + skin
+        i, j, contact = i[keep], j[keep], contact[keep]
         result = minimize(_overlap_energy, xz.ravel(), args=(i, j, contact * scale, L),
                           jac=True, method="CG", options={"maxiter": 5000, "gtol": 1e-12})
         xz = np.mod(result.x.reshape(-1, 2), L)
