@@ -80,9 +80,10 @@ class Cell:
         """The top plate's pressure servo for a protocol phase.
 
         Compaction: damping c = P A / v_c, so the plate approaches the loose bed at most at
-        v_c = 0.5 sqrt(P / rho_s). Shear: c / 10, because the time-mean force on the plate is
-        P A + c <v_y> (+ M dv/T): a small c keeps the pressure error from the bed's dilatancy
-        fluctuations small, and the grains' dashpots damp the plate's motion anyway.
+        v_c = 0.5 sqrt(P / rho_s), with the plate's own mass. Shear: c / 10, because the
+        time-mean force on the plate is P A + c <v_y> (+ M dv/T): a small c keeps the pressure
+        error from the bed's dilatancy fluctuations small, and the grains' dashpots damp the
+        plate's motion anyway. The plate's inertia is its grains' mass.
         """
         P = self.cfg.state.pressure
         v_c = APPROACH_SPEED_FACTOR * math.sqrt(P / self.mixture.rho_s)

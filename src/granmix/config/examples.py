@@ -21,10 +21,10 @@ fraction = 1.0                  # eps_i, volume fraction [-]
 
 [cell]
 kind = "plane_shear"            # rough frozen-grain plates; or "lees_edwards" (no walls)
-length_x = 6.0                  # Lx [D43] (paper-like default 10)
-length_z = 6.0                  # Lz [D43] (default 10)
+length_x = 8.0                  # Lx [D43] (paper-like default 10)
+length_z = 8.0                  # Lz [D43] (default 10)
 bed_height = 12.0               # H between the plates [D43] (default 20)
-plate_layers = 1                # 1 or 2 frozen layers per plate
+plate_layers = 2                # 1 or 2 frozen layers per plate (2: less slip, paper)
 gravity = "none"                # "none" | "vertical" (along -y) | "slope" (tilted by slope_angle)
 
 [state]
