@@ -10,7 +10,14 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from granmix.core import Box, Contacts, Frame, InputError, Particles
-from granmix.snapshots import FORMAT_NAME, SCHEMA_VERSION, SnapshotWriter, open_snapshots
+from granmix.materials import Mixture, Phase
+from granmix.snapshots import (
+    FORMAT_NAME,
+    SCHEMA_VERSION,
+    SnapshotWriter,
+    open_snapshots,
+    run_attrs,
+)
 
 
 @pytest.mark.parametrize("compression", ["gzip", "lzf", None])
@@ -78,6 +85,19 @@ def test_bad_run_metadata_is_refused_by_field(tmp_path, bad, field, snap):
     with pytest.raises(InputError, match=field):
         SnapshotWriter(tmp_path / "s.h5", snap.run_attrs(**bad))
     assert not (tmp_path / "s.h5").exists()
+
+
+def test_run_attrs_from_a_mixture(tmp_path, snap):
+    mix = Mixture((Phase(2e-3), Phase(5e-3, density=2500.0)), (0.5, 0.5))
+    attrs = run_attrs(mix, "plane_shear", [0, -9.81, 0], {"seed": 1}, P=2000.0)
+    assert attrs["D43"] == pytest.approx(3.5e-3) and attrs["rho_s"] == pytest.approx(1775.0)
+    with SnapshotWriter(tmp_path / "s.h5", attrs) as w:
+        w.write(snap.make_frame())
+    with open_snapshots(tmp_path / "s.h5") as r:
+        assert r.attrs["delta"] == pytest.approx(mix.polydispersity())
+        assert r.attrs["P"] == 2000.0 and r.attrs["config"] == {"seed": 1}
+    with pytest.raises(InputError, match="geometry"):
+        run_attrs(mix, "couette", [0, 0, 0])
 
 
 def test_missing_required_metadata(tmp_path, snap):

@@ -11,7 +11,6 @@ from granmix.snapshots.atomic import (
 from granmix.snapshots.errors import OutputPathError, SnapshotFormatError
 from granmix.snapshots.hdf5 import (
     FORMAT_NAME,
-    GEOMETRIES,
     SCHEMA_VERSION,
     SnapshotReader,
     SnapshotWriter,
@@ -24,6 +23,7 @@ from granmix.snapshots.lammps_dump import (
     write_lammps_dump,
     write_lammps_local_dump,
 )
+from granmix.snapshots.metadata import GEOMETRIES, run_attrs, validate_run_attrs
 from granmix.snapshots.vtk import (
     read_vtk_arrays,
     write_pvd,
@@ -49,6 +49,8 @@ __all__ = [
     "open_snapshots",
     "read_lammps_dump",
     "read_vtk_arrays",
+    "run_attrs",
+    "validate_run_attrs",
     "write_lammps_dump",
     "write_lammps_local_dump",
     "write_pvd",

@@ -17,7 +17,6 @@ flag, so a killed writer does not lock the file for later readers.
 from __future__ import annotations
 
 import json
-import math
 import os
 import warnings
 from importlib import metadata
@@ -29,13 +28,11 @@ import numpy as np
 from granmix.core.errors import InputError
 from granmix.snapshots.atomic import describe_os_error
 from granmix.snapshots.errors import OutputPathError, SnapshotFormatError
+from granmix.snapshots.metadata import REQUIRED_ATTRS, validate_run_attrs
 from granmix.snapshots.schema import COMPLETE_ATTR, COMPRESSIONS, read_frame, write_frame
 
 FORMAT_NAME = "granmix-snapshots"
 SCHEMA_VERSION = 1
-GEOMETRIES = ("plane_shear", "lees_edwards")
-REQUIRED_ATTRS = ("D43", "rho_s", "geometry", "gravity")
-_RESERVED = ("format", "schema_version", "granmix_version")
 _GROUP = "snapshots"
 _NAME_WIDTH = 6
 
@@ -45,55 +42,6 @@ def _granmix_version() -> str:
         return metadata.version("granmix")
     except metadata.PackageNotFoundError:
         return "unknown"
-
-
-def validate_run_attrs(attrs: dict) -> dict:
-    """Check and normalise run metadata; returns the dict to store as root attributes.
-
-    Required: ``D43`` [m] > 0, ``rho_s`` [kg/m^3] > 0, ``geometry`` in :data:`GEOMETRIES`,
-    ``gravity`` (3,) finite [m/s^2]. ``config`` (optional) is any JSON-able dict, stored as
-    JSON text. Other keys must be numbers, strings, booleans or numeric arrays.
-    """
-    if not isinstance(attrs, dict):
-        raise InputError("snapshot attrs", type(attrs).__name__, "a dict of run metadata")
-    missing = [k for k in REQUIRED_ATTRS if k not in attrs]
-    if missing:
-        raise InputError("snapshot attrs", sorted(attrs), f"keys including {list(REQUIRED_ATTRS)}"
-                         f" (missing {missing})")
-    out = {}
-    for key in ("D43", "rho_s"):
-        v = attrs[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) \
-                or not (math.isfinite(float(v)) and float(v) > 0):
-            raise InputError(f"snapshot attrs.{key}", v, "a finite number > 0 (SI units)")
-        out[key] = float(v)
-    if attrs["geometry"] not in GEOMETRIES:
-        raise InputError("snapshot attrs.geometry", attrs["geometry"], f"one of {GEOMETRIES}")
-    out["geometry"] = str(attrs["geometry"])
-    try:
-        g = np.asarray(attrs["gravity"], dtype=np.float64)
-    except (TypeError, ValueError):
-        g = np.full(1, np.nan)
-    if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise InputError("snapshot attrs.gravity", attrs["gravity"], "3 finite numbers [m/s^2]")
-    out["gravity"] = g
-    config = attrs.get("config", {})
-    try:
-        out["config"] = json.dumps(config, sort_keys=True, allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise InputError("snapshot attrs.config", type(config).__name__,
-                         f"a JSON-able dict ({exc})") from None
-    for key, v in attrs.items():
-        if key in out or key == "config":
-            continue
-        if key in _RESERVED:
-            raise InputError(f"snapshot attrs.{key}", v, "not set by the caller (reserved)")
-        arr = np.asarray(v)
-        if arr.dtype.kind not in "biufU" and not isinstance(v, str):
-            raise InputError(f"snapshot attrs.{key}", v, "a number, string, bool or numeric array"
-                             " (put structured metadata in 'config')")
-        out[key] = v
-    return out
 
 
 def _decode_attr(value):
