@@ -92,3 +92,16 @@ def test_total_mass_and_volume_are_conserved_on_the_3d_grid(systems):
     # momentum is the particles' momentum
     np.testing.assert_allclose(cg.momentum_density.reshape(-1, 3).sum(0) * cell,
                                (p.mass[:, None] * p.velocity).sum(0), rtol=1e-4)
+
+
+def test_contact_stress_averaged_over_a_periodic_box_is_the_virial(systems):
+    # integral of sigma^c over one period = sum f (x) (x_i - x_j) exactly (each line integral of
+    # the kernel integrates to 1), Lees-Edwards images and branches across the faces included
+    frame = systems.random_packing(n=200, seed=9, periodic_y=True, xy_offset=0.31 * D,
+                                   shear_velocity=0.4)
+    c = frame.contacts
+    virial = -(c.force[:, :, None] * c.branch[:, None, :]).sum(0) / frame.box.volume
+    cg = CoarseGrainer(YGrid(0.0, frame.box.hi[1], 60), cutoff=2 * D).compute(frame)
+    # midpoint rule over a whole period of a smooth periodic profile: error ~1e-9 (measured)
+    np.testing.assert_allclose(cg.contact_stress.mean(axis=0), virial, rtol=0,
+                               atol=1e-6 * np.abs(virial).max())
