@@ -105,3 +105,37 @@ def test_contact_across_lees_edwards_boundary_keeps_history(kit):
     assert np.abs(f_ref[:, 0]).min() > 0.1 * np.abs(f_ref[:, 1]).max()  # friction is loaded
     # Same forces to round-off (the image arithmetic differs by ~1e-16 m in position).
     np.testing.assert_allclose(f_le, f_ref, rtol=1e-6, atol=1e-9 * np.abs(f_ref).max())
+
+
+def test_constant_pressure_box_holds_sigma_yy(kit):
+    """Lees-Edwards shear at I = 0.05 with the box-height servo: a lattice gas at phi = 0.5
+    compacts, then sigma_yy measured independently from frames (kinetic + contact virial)
+    averages to P. 216 grains fluctuate: window means scatter by ~2 % (measured over
+    0.3-strain windows), hence 5 %."""
+    from granmix.engine import BoxServo
+
+    pressure, d = 2000.0, 0.005
+    gammadot = 0.05 * np.sqrt(pressure / 1050.0) / d
+    mix = kit.mono(d=d, mu=0.5, e=0.6)
+    law = kit.law_for(mix, 1e4 * pressure * d)
+    state, box = kit.lattice_gas(6, 0.5, seed=2, speed=0.05, y="lees_edwards",
+                                 shear_rate=gammadot)
+    sim = kit.Simulation(state, box, law, threads=1, box_servo=BoxServo(pressure))
+    steps_per_strain = int(1.0 / (gammadot * sim.dt))
+    sim.run(int(1.5 * steps_per_strain))
+    measured, internal = [], []
+
+    def sample(s):
+        fr = s.frame()
+        p, c = fr.particles, fr.contacts
+        volume = fr.box.volume
+        kinetic = np.sum(p.mass * p.velocity[:, 1] ** 2)
+        virial = np.sum(c.force[:, 1] * c.branch[:, 1])
+        measured.append((kinetic - virial) / volume)
+        internal.append(s.sigma_yy)
+
+    sim.run(int(1.5 * steps_per_strain), callback=sample, every=200)
+    assert np.mean(measured) == pytest.approx(pressure, rel=0.05)
+    assert np.mean(internal) == pytest.approx(pressure, rel=0.05)
+    phi = np.sum(4 / 3 * np.pi * state.radius**3) / np.prod(sim.boundary.lengths)
+    assert 0.55 < phi < 0.64  # a dense flow, not a gas nor an overcompressed solid

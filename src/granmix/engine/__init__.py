@@ -8,7 +8,8 @@ Public API
 - :class:`ContactLaw` (spec of sub-models) -> :func:`compile_contact_law` -> :class:`CompiledLaw`
 - :func:`normal_stiffness` (k_n = 1e4 P d), :func:`contact_duration`,
   :func:`critical_time_step`, :func:`hertz_contact_duration`
-- :class:`RigidGroup`, :class:`PressureServo` (frozen-particle plates, top-plate servo)
+- :class:`RigidGroup`, :class:`PressureServo` (frozen-particle plates, top-plate servo),
+  :class:`BoxServo` (constant-pressure Lees-Edwards box)
 - :class:`Simulation`: ``run(n_steps, callback, every)``, ``frame()``, ``time``,
   ``step_count``, ``mean_contact_number()``, ``set_group_velocity``, ``group_force``,
   ``group_mean_force``, ``export_state()`` / ``Simulation.from_state``, ``timings``.
@@ -42,7 +43,8 @@ Design notes
 - Instability guard: NaN/inf or an overlap above ``max_overlap_fraction`` (default 5 %) of the
   smaller diameter stops the run with InstabilityError naming step, pair and likely causes.
 - Top-plate servo: :class:`PressureServo` (damped rigid-body equation by default, or a
-  proportional velocity law). A Lees-Edwards constant-pressure box servo is not implemented yet.
+  proportional velocity law); :class:`BoxServo` holds sigma_yy of a Lees-Edwards box by affine
+  rescaling of y (``d ln Ly/dt = (sigma_yy - P)/(K tau)``), ``sim.sigma_yy`` is its measure.
 """
 
 import numba as _numba
@@ -60,7 +62,7 @@ from granmix.engine.contact import (  # noqa: E402
     normal_stiffness,
 )
 from granmix.engine.simulation import Simulation  # noqa: E402
-from granmix.engine.state import PressureServo, RigidGroup, State  # noqa: E402
+from granmix.engine.state import BoxServo, PressureServo, RigidGroup, State  # noqa: E402
 from granmix.engine.timestep import (  # noqa: E402
     contact_duration,
     critical_time_step,
@@ -83,12 +85,13 @@ def threading_layer() -> str:
         integrate(1, True, 0.0, False, 0.0, np.zeros((1, 3)), np.zeros((1, 3)),
                   np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), _warm, _warm.copy(),
                   np.ones(1), np.ones(1), np.ones(1), np.zeros(3),
-                  np.array([0, 0, 0, 1, 1, 1, 0, 0, 0, 0.0]), np.zeros((1, 3)), np.zeros((1, 2)))
+                  np.array([0, 0, 0, 1, 1, 1] + [0.0] * 10), np.zeros((1, 3)), np.zeros((1, 3)))
         return _numba.threading_layer()
 
 
 __all__ = [
     "Boundary",
+    "BoxServo",
     "CompiledLaw",
     "ContactLaw",
     "PlanarWall",

@@ -4,7 +4,8 @@ x and z are always periodic. y is either
 
 - ``"bounded"``: not periodic; grains are held by planar walls and/or frozen-particle plates;
 - ``"periodic"``: plain periodic;
-- ``"lees_edwards"``: periodic with sheared images. The image of a particle at ``y + Ly`` sits
+- ``"lees_edwards"``: periodic with sheared images (optionally at constant pressure: a
+  :class:`granmix.engine.BoxServo` rescales y affinely). The image of a particle at ``y + Ly`` sits
   at ``x + xy_offset`` and moves with ``vx + gammadot Ly``; ``xy_offset`` grows at
   ``gammadot Ly`` and is kept wrapped into ``[-Lx/2, Lx/2)`` (the unwrapped value is
   ``strain_offset``). A particle leaving through the top face re-enters at the bottom with
@@ -32,7 +33,16 @@ BP_OFFSET = 6
 BP_SHEAR_VELOCITY = 7
 BP_Y_PERIODIC = 8
 BP_STRAIN_OFFSET = 9
-BP_SIZE = 10
+BP_SHEAR_RATE = 10
+# Constant-pressure box-height servo (Lees-Edwards only): on flag, target sigma_yy [Pa],
+# gain [1/(Pa s)] of the strain rate d ln Ly / dt = gain (sigma_yy - P), Ly at the last build,
+# and the last measured sigma_yy [Pa].
+BP_SERVO_ON = 11
+BP_SERVO_P = 12
+BP_SERVO_GAIN = 13
+BP_LY_AT_BUILD = 14
+BP_SIGMA_YY = 15
+BP_SIZE = 16
 
 # Columns of the planar-wall table.
 PW_Y, PW_SIDE, PW_MU, PW_DAMP, PW_VX, PW_VY, PW_VZ, PW_SIZE = 0, 1, 2, 3, 4, 5, 6, 7
@@ -136,8 +146,7 @@ class Boundary:
     @property
     def shear_rate(self) -> float:
         """gammadot [1/s]."""
-        ly = self.params[BP_L + 1]
-        return self.params[BP_SHEAR_VELOCITY] / ly
+        return float(self.params[BP_SHEAR_RATE])
 
     @shear_rate.setter
     def shear_rate(self, value: float):
@@ -145,6 +154,7 @@ class Boundary:
             raise InputError("boundary.shear_rate", value, "0 unless y = 'lees_edwards'")
         if not math.isfinite(value):
             raise InputError("boundary.shear_rate", value, "a finite rate [1/s]")
+        self.params[BP_SHEAR_RATE] = float(value)
         self.params[BP_SHEAR_VELOCITY] = float(value) * self.params[BP_L + 1]
 
     @property

@@ -30,8 +30,9 @@ from granmix.engine.contact.pair import contact_force
 #: fastmath without the no-NaN / no-inf assumptions, so the instability guard still sees NaNs.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
-# Columns of the per-chunk guard record: worst overlap / smaller diameter, i, j.
-GUARD_RATIO, GUARD_I, GUARD_J = 0, 1, 2
+# Columns of the per-chunk guard record: worst overlap / smaller diameter, i, j, and the
+# chunk's contact virial sum f_y b_y over grain pairs [N m] (for the box-pressure servo).
+GUARD_RATIO, GUARD_I, GUARD_J, GUARD_VIRIAL_YY = 0, 1, 2, 3
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -39,7 +40,8 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
                 friction, damp, e_star, g_star, box, dt, fbuf, tbuf, guard):
     """Add every grain-pair contact force and torque into the chunk buffers; update ``xi``.
 
-    ``guard[t]`` receives the chunk's largest overlap / smaller diameter and its pair.
+    ``guard[t]`` receives the chunk's largest overlap / smaller diameter, its pair and the
+    virial sum of ``f_y dy`` (force on i, branch x_j - x_i).
     """
     n_chunks = chunks.shape[0] - 1
     lx, ly, lz = box[BP_L], box[BP_L + 1], box[BP_L + 2]
@@ -51,6 +53,7 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
         worst = 0.0
         worst_i = -1
         worst_j = -1
+        virial = 0.0
         for i in range(chunks[t], chunks[t + 1]):
             xi_x, xi_y, xi_z = x[i, 0], x[i, 1], x[i, 2]
             ri = radius[i]
@@ -99,6 +102,7 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
                 xi[k, 0] = s0
                 xi[k, 1] = s1
                 xi[k, 2] = s2
+                virial += fy * dy
                 fix += fx
                 fiy += fy
                 fiz += fz
@@ -120,6 +124,7 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
         guard[t, GUARD_RATIO] = worst
         guard[t, GUARD_I] = worst_i
         guard[t, GUARD_J] = worst_j
+        guard[t, GUARD_VIRIAL_YY] = virial
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)

@@ -20,8 +20,9 @@ from numba import njit, prange
 from granmix.engine.boundary import BP_L, BP_LO, BP_OFFSET, BP_SHEAR_VELOCITY, BP_Y_PERIODIC
 from granmix.engine.forces import FASTMATH
 
-# Columns of the per-chunk integration report.
-REPORT_MAX_DISP2, REPORT_NAN = 0, 1
+# Columns of the per-chunk integration report: largest squared displacement since the build,
+# non-finite flag, kinetic sum m v_y^2 over free particles [J] (box-pressure servo).
+REPORT_MAX_DISP2, REPORT_NAN, REPORT_KINETIC_YY = 0, 1, 2
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -44,6 +45,7 @@ def integrate(n_chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf,
     for t in prange(n_chunks):
         max_d2 = 0.0
         bad = 0.0
+        kin = 0.0
         for i in range(t * n // n_chunks, (t + 1) * n // n_chunks):
             if do_reduce:
                 sx = sy = sz = 0.0
@@ -111,5 +113,7 @@ def integrate(n_chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf,
                 s = px + py + pz + v[i, 0] + v[i, 1] + v[i, 2]
                 if not abs(s) < math.inf:
                     bad = 1.0
+                kin += mass[i] * inv_mass[i] * mass[i] * v[i, 1] * v[i, 1]
         report[t, 0] = max_d2
         report[t, 1] = bad
+        report[t, 2] = kin

@@ -16,14 +16,26 @@ from numba import njit
 
 from granmix.engine.boundary import (
     BP_L,
+    BP_LO,
+    BP_LY_AT_BUILD,
     BP_OFFSET,
+    BP_SERVO_GAIN,
+    BP_SERVO_ON,
+    BP_SERVO_P,
+    BP_SHEAR_RATE,
     BP_SHEAR_VELOCITY,
+    BP_SIGMA_YY,
     BP_STRAIN_OFFSET,
     PW_VY,
     PW_Y,
 )
-from granmix.engine.forces import GUARD_RATIO, pair_forces, wall_forces
-from granmix.engine.integrate import REPORT_MAX_DISP2, REPORT_NAN, integrate
+from granmix.engine.forces import GUARD_RATIO, GUARD_VIRIAL_YY, pair_forces, wall_forces
+from granmix.engine.integrate import (
+    REPORT_KINETIC_YY,
+    REPORT_MAX_DISP2,
+    REPORT_NAN,
+    integrate,
+)
 
 INTEGRATOR_EULER = 0
 INTEGRATOR_VERLET = 1
@@ -100,7 +112,7 @@ def advance(n_steps, integrator, dt, chunks, offsets, nbr, xi, x, v, w, f, torqu
                        law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall,
                        box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
             # The report of the drift stage must survive: use a kick-only pass with no drift.
-            max_d2, bad = _read_report(report)
+            max_d2, bad, kinetic = _read_report(report)
             integrate(n_chunks, True, 0.5, False, dt, x, v, w, f, torque, fbuf, tbuf, mass,
                       inv_mass, inv_inertia, gravity, box, x0, report)
         else:
@@ -110,7 +122,7 @@ def advance(n_steps, integrator, dt, chunks, offsets, nbr, xi, x, v, w, f, torqu
             _advance_offset(box, dt, lx)
             integrate(n_chunks, True, 1.0, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
                       inv_mass, inv_inertia, gravity, box, x0, report)
-            max_d2, bad = _read_report(report)
+            max_d2, bad, kinetic = _read_report(report)
         for m in range(walls.shape[0]):
             fx = fy = fz = 0.0
             for t in range(wall_chunk.shape[0]):
@@ -121,6 +133,10 @@ def advance(n_steps, integrator, dt, chunks, offsets, nbr, xi, x, v, w, f, torqu
             walls[m, PW_Y] += dt * walls[m, PW_VY]
         if groups.shape[0] > 0:
             update_groups(dt, f, v, groups, members, group_start, group_acc)
+        height_change = 0.0
+        if box[BP_SERVO_ON] != 0.0:
+            box_servo(dt, x, x0, box, guard, kinetic)
+            height_change = abs(box[BP_L + 1] - box[BP_LY_AT_BUILD])
         worst = 0.0
         for t in range(guard.shape[0]):
             worst = max(worst, guard[t, GUARD_RATIO])
@@ -128,7 +144,9 @@ def advance(n_steps, integrator, dt, chunks, offsets, nbr, xi, x, v, w, f, torqu
             return s + 1, 3
         if worst > max_overlap:
             return s + 1, 2
-        if 2.0 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - strain_at_build) > skin:
+        # Affine y rescaling moves image pairs apart by up to |dLy|: it spends skin too.
+        if (2.0 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - strain_at_build)
+                + height_change > skin):
             return s + 1, 1
     return n_steps, 0
 
@@ -150,7 +168,35 @@ def _advance_offset(box, dt, lx):
 def _read_report(report):
     max_d2 = 0.0
     bad = 0.0
+    kinetic = 0.0
     for t in range(report.shape[0]):
         max_d2 = max(max_d2, report[t, REPORT_MAX_DISP2])
         bad = max(bad, report[t, REPORT_NAN])
-    return max_d2, bad
+        kinetic += report[t, REPORT_KINETIC_YY]
+    return max_d2, bad, kinetic
+
+
+@njit(cache=True)
+def box_servo(dt, x, x0, box, guard, kinetic):
+    """Constant-pressure Lees-Edwards box: measure sigma_yy and rescale y affinely.
+
+    ``sigma_yy = (sum m v_y^2 - sum_contacts f_y b_y) / V`` (compression positive; f on i from
+    j, b = x_j - x_i), then ``d ln Ly / dt = gain (sigma_yy - P)``: positions (and the
+    displacement reference) are mapped ``y -> lo + (y - lo) s`` with ``s = 1 + dt d ln Ly/dt``,
+    as LAMMPS ``fix deform ... remap x``; velocities are left alone, and the Lees-Edwards
+    velocity jump follows ``gammadot Ly``.
+    """
+    virial = 0.0
+    for t in range(guard.shape[0]):
+        virial += guard[t, GUARD_VIRIAL_YY]
+    ly = box[BP_L + 1]
+    volume = box[BP_L] * ly * box[BP_L + 2]
+    sigma = (kinetic - virial) / volume
+    box[BP_SIGMA_YY] = sigma
+    scale = 1.0 + dt * box[BP_SERVO_GAIN] * (sigma - box[BP_SERVO_P])
+    lo = box[BP_LO + 1]
+    for i in range(x.shape[0]):
+        x[i, 1] = lo + (x[i, 1] - lo) * scale
+        x0[i, 1] = lo + (x0[i, 1] - lo) * scale
+    box[BP_L + 1] = ly * scale
+    box[BP_SHEAR_VELOCITY] = box[BP_SHEAR_RATE] * ly * scale

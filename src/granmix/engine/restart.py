@@ -32,6 +32,7 @@ def restore_arrays(sim, data: dict) -> None:
             raise ValueError(f"restart array {name}: shape {src.shape}, expected {dst.shape}")
         setattr(sim, name, np.ascontiguousarray(src, dtype=dst.dtype).copy())
     sim.boundary.params[:] = data["boundary_params"]
+    sim._update_cells()
     sim.offsets = np.asarray(data["offsets"], np.int64).copy()
     n_pairs = int(sim.offsets[-1])
     sim.nbr = np.zeros(max(16, int(1.25 * n_pairs)), np.int32)

@@ -10,6 +10,7 @@ from granmix.core.errors import InputError
 from granmix.engine.loop import (
     G_DAMP,
     G_FEXT,
+    G_FX,
     G_MASS,
     G_MODE,
     G_SIZE,
@@ -53,3 +54,40 @@ def group_tables(groups, sim, k_n: float):
         sim.v[sel] = table[k, G_VX:G_VX + 3]
         sim.w[sel] = 0.0
     return table, acc
+
+
+class RigidGroupMixin:
+    """Rigid-group methods of :class:`granmix.engine.Simulation` (needs ``groups``,
+    ``groups_table``, ``group_acc``, ``group`` and ``v``)."""
+
+    def group_index(self, name: str) -> int:
+        for k, g in enumerate(self.groups):
+            if g.name == name:
+                return k
+        raise InputError("group", name, " | ".join(g.name for g in self.groups) or "no groups")
+
+    def set_group_velocity(self, name: str, vx=None, vy=None, vz=None) -> None:
+        """Impose a group's velocity components [m/s] (between run segments)."""
+        k = self.group_index(name)
+        for a, val in enumerate((vx, vy, vz)):
+            if val is not None:
+                self.groups_table[k, G_VX + a] = float(val)
+        sel = self.group == k
+        self.v[sel] = self.groups_table[k, G_VX:G_VX + 3]
+
+    def group_force(self, name: str) -> np.ndarray:
+        """Contact force on the group at the last step [N] (3,)."""
+        return self.groups_table[self.group_index(name), G_FX:G_FX + 3].copy()
+
+    def group_mean_force(self, name: str, reset: bool = False) -> np.ndarray:
+        """Mean contact force on the group over the steps since the last reset [N] (3,)."""
+        k = self.group_index(name)
+        acc = self.group_acc[k]
+        mean = acc[:3] / max(acc[3], 1.0)
+        if reset:
+            acc[:] = 0.0
+        return mean
+
+    def group_velocity(self, name: str) -> np.ndarray:
+        return self.groups_table[self.group_index(name), G_VX:G_VX + 3].copy()
+

@@ -15,7 +15,17 @@ import numpy as np
 
 from granmix.core.errors import InputError, InstabilityError
 from granmix.core.frame import Contacts, Frame, Particles
-from granmix.engine.boundary import BP_L, BP_STRAIN_OFFSET, PW_Y, Boundary
+from granmix.engine.boundary import (
+    BP_L,
+    BP_LY_AT_BUILD,
+    BP_SERVO_GAIN,
+    BP_SERVO_ON,
+    BP_SERVO_P,
+    BP_SIGMA_YY,
+    BP_STRAIN_OFFSET,
+    PW_Y,
+    Boundary,
+)
 from granmix.engine.contact.law import CompiledLaw, ContactLaw, compile_contact_law
 from granmix.engine.contact.models import NORMAL_HOOKE
 from granmix.engine.forces import GUARD_I, GUARD_J, GUARD_RATIO
@@ -39,8 +49,8 @@ from granmix.engine.neighbours import (
 )
 from granmix.engine.observe import contact_list, count_contacts
 from granmix.engine.restart import export_arrays, restore_arrays
-from granmix.engine.rigid import group_tables
-from granmix.engine.state import RigidGroup, State
+from granmix.engine.rigid import RigidGroupMixin, group_tables
+from granmix.engine.state import BoxServo, RigidGroup, State
 from granmix.engine.timestep import DT_FACTOR, check_time_step, contact_duration
 
 PARTICLES_PER_THREAD = 2000
@@ -49,7 +59,7 @@ _PER_PARTICLE = ("x", "v", "w", "f", "torque", "radius", "mass", "inv_mass", "in
                  "phase", "frozen", "id", "group", "xi_wall")
 
 
-class Simulation:
+class Simulation(RigidGroupMixin):
     """A soft-sphere DEM system (SPEC.md section 3).
 
     Parameters
@@ -67,13 +77,14 @@ class Simulation:
     max_overlap_fraction : the run stops with InstabilityError when an overlap exceeds this
         fraction of the smaller diameter (default 0.05)
     groups : rigid groups, index k for particles with ``state.group == k``
+    box_servo : constant-pressure Lees-Edwards box (:class:`BoxServo`), y = 'lees_edwards' only
     """
 
     def __init__(self, state: State, boundary: Boundary, law: CompiledLaw, dt: float | None = None,
                  *, gravity=(0.0, 0.0, 0.0), integrator: str = "euler",
                  skin: float | None = None, threads: int | None = None,
                  max_overlap_fraction: float = 0.05, groups: Sequence[RigidGroup] = (),
-                 _restore: dict | None = None):
+                 box_servo: BoxServo | None = None, _restore: dict | None = None):
         if integrator not in _INTEGRATORS:
             raise InputError("integrator", integrator, "'euler' or 'verlet'")
         if len(state) == 0:
@@ -111,13 +122,9 @@ class Simulation:
         self.timings = {"neighbour_s": 0.0, "advance_s": 0.0, "steps": 0, "rebuilds": 0}
         self.walls = boundary.wall_table(law)
         self._load_state(state)
-        cutoff = 2.0 * float(self.radius.max()) + self.skin
-        lengths = boundary.lengths
-        for axis, name in ((0, "x"), (1, "y"), (2, "z")):
-            if (axis != 1 or boundary.y_periodic) and lengths[axis] < 2.0 * cutoff:
-                raise InputError(f"boundary.L{name}", float(lengths[axis]),
-                                 f">= 2 x the largest cutoff (2 R_max + skin) = {2 * cutoff:.6g} m")
-        self.ncell = cell_counts(boundary.params, cutoff)
+        self.cutoff = 2.0 * float(self.radius.max()) + self.skin
+        self._set_box_servo(box_servo)
+        self._update_cells()
         self.groups_table, self.group_acc = group_tables(self.groups, self, law.k_n)
         self.offsets = np.zeros(len(self.x) + 1, np.int64)
         self.nbr = np.zeros(max(16, 8 * len(self.x)), np.int32)
@@ -167,6 +174,38 @@ class Simulation:
                                                 0.5 * self.law.damping_prefactor(w.restitution)))
         return t_c
 
+    def _set_box_servo(self, servo: BoxServo | None):
+        params = self.boundary.params
+        params[BP_SERVO_ON] = 0.0
+        if servo is None:
+            return
+        if self.boundary.y_mode != "lees_edwards":
+            raise InputError("box_servo", servo, "only with y = 'lees_edwards'")
+        modulus = 10.0 * servo.pressure if servo.modulus is None else servo.modulus
+        tau = 50.0 * self.t_c if servo.time_constant is None else servo.time_constant
+        if not math.isfinite(tau):
+            raise InputError("box_servo.time_constant", tau, "a value (t_c undefined here)")
+        params[BP_SERVO_ON] = 1.0
+        params[BP_SERVO_P] = servo.pressure
+        params[BP_SERVO_GAIN] = 1.0 / (modulus * tau)
+
+    def _update_cells(self):
+        """Cell grid for the current box (its height may change under the box servo)."""
+        lengths = self.boundary.lengths
+        for axis, name in ((0, "x"), (1, "y"), (2, "z")):
+            if (axis != 1 or self.boundary.y_periodic) and lengths[axis] < 2.0 * self.cutoff:
+                raise InputError(f"boundary.L{name}", float(lengths[axis]),
+                                 f">= 2 x the largest cutoff (2 R_max + skin) = "
+                                 f"{2 * self.cutoff:.6g} m")
+        self.ncell = cell_counts(self.boundary.params, self.cutoff)
+
+    @property
+    def sigma_yy(self) -> float:
+        """sigma_yy measured at the last step by the box servo [Pa] (NaN without one)."""
+        if self.boundary.params[BP_SERVO_ON] == 0.0:
+            return math.nan
+        return float(self.boundary.params[BP_SIGMA_YY])
+
     def _load_state(self, state: State):
         pos, vel = state.position.copy(), state.velocity.copy()
         self.boundary.wrap(pos, vel)
@@ -184,8 +223,8 @@ class Simulation:
         nch = self.threads
         self.fbuf = np.zeros((nch, n, 3))
         self.tbuf = np.zeros((nch, n, 3))
-        self.guard = np.zeros((nch, 3))
-        self.report = np.zeros((nch, 2))
+        self.guard = np.zeros((nch, 4))
+        self.report = np.zeros((nch, 3))
         self.wall_chunk = np.zeros((nch, len(self.walls), 3))
         self.wall_force_table = np.zeros((len(self.walls), 3))
 
@@ -193,6 +232,7 @@ class Simulation:
     def _rebuild(self, first: bool = False):
         t0 = _time.perf_counter()
         n = len(self.x)
+        self._update_cells()
         cell_of = np.empty(n, np.int64)
         assign_cells(self.x, self.boundary.params, self.ncell, cell_of)
         order = np.argsort(cell_of, kind="stable")
@@ -215,6 +255,7 @@ class Simulation:
         insert_history(a, b, springs, self.offsets, self.nbr, self.xi)
         self.x0 = self.x.copy()
         self.strain_at_build = self.boundary.strain_offset
+        self.boundary.params[BP_LY_AT_BUILD] = self.boundary.params[BP_L + 1]
         self.chunks = balanced_chunks(self.offsets, self.threads)
         self.members = np.nonzero(self.group >= 0)[0]
         self.members = self.members[np.argsort(self.group[self.members], kind="stable")]
@@ -309,44 +350,6 @@ class Simulation:
             f"too large (t_c = {self.t_c:.4g} s), k_n = {self.law.k_n:.4g} N/m too soft for the "
             f"confining pressure (k_n = 1e4 P d keeps overlaps ~1e-4 d), or particles generated "
             f"overlapping")
-
-    # ----------------------------------------------------------------- rigid groups
-    def group_index(self, name: str) -> int:
-        for k, g in enumerate(self.groups):
-            if g.name == name:
-                return k
-        raise InputError("group", name, " | ".join(g.name for g in self.groups) or "no groups")
-
-    def set_group_velocity(self, name: str, vx=None, vy=None, vz=None) -> None:
-        """Impose a group's velocity components [m/s] (between run segments)."""
-        from granmix.engine.loop import G_VX
-
-        k = self.group_index(name)
-        for a, val in enumerate((vx, vy, vz)):
-            if val is not None:
-                self.groups_table[k, G_VX + a] = float(val)
-        sel = self.group == k
-        self.v[sel] = self.groups_table[k, G_VX:G_VX + 3]
-
-    def group_force(self, name: str) -> np.ndarray:
-        """Contact force on the group at the last step [N] (3,)."""
-        from granmix.engine.loop import G_FX
-
-        return self.groups_table[self.group_index(name), G_FX:G_FX + 3].copy()
-
-    def group_mean_force(self, name: str, reset: bool = False) -> np.ndarray:
-        """Mean contact force on the group over the steps since the last reset [N] (3,)."""
-        k = self.group_index(name)
-        acc = self.group_acc[k]
-        mean = acc[:3] / max(acc[3], 1.0)
-        if reset:
-            acc[:] = 0.0
-        return mean
-
-    def group_velocity(self, name: str) -> np.ndarray:
-        from granmix.engine.loop import G_VX
-
-        return self.groups_table[self.group_index(name), G_VX:G_VX + 3].copy()
 
     # ----------------------------------------------------------------- observation
     def wall_force(self, name: str) -> np.ndarray:

@@ -169,3 +169,30 @@ class RigidGroup:
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     servo: PressureServo | None = None
     extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class BoxServo:
+    """Constant-pressure Lees-Edwards box (SPEC.md section 4, bulk alternative).
+
+    Each step the box measures ``sigma_yy = (sum m v_y^2 - sum f_y b_y) / V`` and rescales its
+    height affinely with ``d ln Ly / dt = (sigma_yy - pressure) / (modulus * time_constant)``
+    (a Berendsen-type barostat on one axis). Defaults: ``modulus = 10 P`` [Pa] and
+    ``time_constant = 50 t_c`` [s]: a gas at phi = 0.5 compacts within about a strain unit
+    at I = 0.05 and the dense sheared flow then holds sigma_yy = P within 1-2 % over
+    windows of ~ 0.3 strain (N = 216, tests/engine). A dense flow responds much faster than
+    ``time_constant`` (its modulus is ~1e3 P); give a larger modulus if sigma_yy rings.
+    The measured sigma_yy fluctuates from step to step; its time average holds the target.
+    """
+
+    pressure: float
+    time_constant: float | None = None
+    modulus: float | None = None
+
+    def __post_init__(self):
+        if not self.pressure > 0:
+            raise InputError("box_servo.pressure", self.pressure, "> 0 Pa")
+        for name in ("time_constant", "modulus"):
+            v = getattr(self, name)
+            if v is not None and not v > 0:
+                raise InputError(f"box_servo.{name}", v, "> 0")
