@@ -8,6 +8,8 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
+import warnings
 
 import h5py
 import numpy as np
@@ -216,3 +218,86 @@ def test_a_running_run_can_be_inspected(tmp_path, snap):
         w.write(snap.make_frame(2, time=1.0))
     with open_snapshots(path) as r:
         assert len(r) == 3
+
+
+def _damage_group(path, name):
+    """Overwrite the object header of a snapshot group, as a kill during HDF5's metadata write
+    can (seen in 1 of 25 random SIGKILLs of a writer)."""
+    with h5py.File(path, "r") as fh:
+        addr = h5py.h5o.get_info(fh[f"snapshots/{name}"].id).addr
+    with open(path, "r+b") as fh:
+        fh.seek(addr)
+        fh.write(b"\xff" * 32)
+
+
+def test_damaged_last_group_is_skipped_and_repaired_on_append(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 3)
+    _damage_group(path, "000002")
+    with pytest.warns(RuntimeWarning, match="1 of them damaged"):
+        reader = open_snapshots(path)
+    with reader:
+        assert len(reader) == 2
+        snap.assert_frames_identical(reader[1], snap.make_frame(1, time=0.1))
+    with pytest.warns(RuntimeWarning, match="rewriting the file"):
+        w = SnapshotWriter(path, snap.run_attrs(), mode="a")
+    with w:
+        assert w.write(snap.make_frame(7, time=0.7)) == 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with open_snapshots(path) as r:
+            np.testing.assert_array_equal(r.indices, [0, 1, 2])
+            snap.assert_frames_identical(r[0], snap.make_frame(0, time=0.0))
+            snap.assert_frames_identical(r[2], snap.make_frame(7, time=0.7))
+            assert r.attrs["config"] == snap.run_attrs()["config"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.h5"]
+
+
+def test_refused_append_leaves_the_file_untouched(tmp_path, snap):
+    path = tmp_path / "run.h5"
+    _write(path, snap, 2)
+    with h5py.File(path, "a") as fh:  # an unfinished third group
+        fh["snapshots"].create_group("000002")
+    before = path.read_bytes()
+    with pytest.raises(InputError, match="geometry"):
+        SnapshotWriter(path, snap.run_attrs(geometry="lees_edwards"), mode="a")
+    assert path.read_bytes() == before
+
+
+WRITE_FOREVER = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, sys.argv[2])
+    from conftest import make_frame, run_attrs
+    from granmix.snapshots import SnapshotWriter
+    w = SnapshotWriter(sys.argv[1], run_attrs())
+    print("ready", flush=True)
+    k = 0
+    while True:
+        w.write(make_frame(k % 5, n=3000, m=6000, time=float(k)))
+        k += 1
+        print(k, flush=True)
+""")
+
+
+@pytest.mark.slow
+def test_sigkill_at_random_moments_never_loses_a_written_snapshot(tmp_path, snap):
+    """20 writers killed with SIGKILL after a seeded random delay: every snapshot whose write()
+    had returned is read back, and an append continues the numbering."""
+    rng = np.random.default_rng(2024)
+    for trial in range(20):
+        path = tmp_path / f"run{trial}.h5"
+        proc = subprocess.Popen([sys.executable, "-c", WRITE_FOREVER, str(path),
+                                 os.path.dirname(__file__)], stdout=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(rng.uniform(0.1, 1.5))
+        proc.send_signal(signal.SIGKILL)
+        lines = proc.communicate()[0].split()
+        returned = int(lines[-1]) if lines else 0
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            with open_snapshots(path) as r:
+                assert len(r) >= returned
+                np.testing.assert_array_equal(r.times, np.arange(len(r), dtype=float))
+                list(r)
+            with SnapshotWriter(path, snap.run_attrs(), mode="a") as w:
+                assert w.write(snap.make_frame(0, time=-1.0)) == len(r)

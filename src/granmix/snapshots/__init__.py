@@ -15,6 +15,7 @@ from granmix.snapshots.hdf5 import (
     SnapshotReader,
     SnapshotWriter,
     open_snapshots,
+    repair_snapshots,
 )
 from granmix.snapshots.lammps_dump import (
     DumpBlock,
@@ -49,6 +50,7 @@ __all__ = [
     "open_snapshots",
     "read_lammps_dump",
     "read_vtk_arrays",
+    "repair_snapshots",
     "run_attrs",
     "validate_run_attrs",
     "write_lammps_dump",

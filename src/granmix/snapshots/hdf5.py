@@ -10,6 +10,9 @@ File layout (SPEC.md section 5; the group layout is in :mod:`granmix.snapshots.s
 Crash safety: a snapshot is written completely, the file is flushed, and only then is the
 group's ``complete`` attribute set and flushed again. A run killed in the middle of a write leaves
 an unfinished last group, which the reader skips with a warning and an append (resume) deletes.
+A kill while HDF5 writes its own metadata can, rarely, damage the last group beyond opening
+(1 in 25 random kills in a test here); readers skip it too, and an append first rewrites the
+file without it (:func:`repair_snapshots`).
 The file uses HDF5's default (oldest) format version, whose superblock has no "open for writing"
 flag, so a killed writer does not lock the file for later readers.
 """
@@ -105,20 +108,60 @@ def _check_format(path: Path, fh: h5py.File) -> None:
         raise SnapshotFormatError(path, f"has no '/{_GROUP}' group")
 
 
-def _complete_names(path: Path, fh: h5py.File, *, warn: bool = True) -> tuple[list, list]:
-    """(complete, incomplete) snapshot group names in index order."""
-    complete, incomplete = [], []
+def _survey(path: Path, fh: h5py.File, *, warn: bool = True):
+    """Snapshot group names in index order: (complete, incomplete, unreadable).
+
+    Incomplete: readable but never marked complete (a write was interrupted). Unreadable: the
+    group's object header is damaged (a kill while HDF5 wrote its metadata; HDF5 can then
+    neither open nor delete the group). Both are skipped, with one warning.
+    """
+    complete, incomplete, unreadable = [], [], []
     for name in sorted(fh[_GROUP].keys()):
-        grp = fh[_GROUP][name]
         if not name.isdigit():
             raise SnapshotFormatError(path, f"has an unexpected entry '/{_GROUP}/{name}'")
-        (complete if bool(grp.attrs.get(COMPLETE_ATTR, False)) else incomplete).append(name)
-    if incomplete and warn:
-        trailing = not complete or all(n > complete[-1] for n in incomplete)
+        try:
+            done = bool(fh[_GROUP][name].attrs.get(COMPLETE_ATTR, False))
+        except (KeyError, OSError, RuntimeError, ValueError):
+            unreadable.append(name)
+            continue
+        (complete if done else incomplete).append(name)
+    skipped = sorted(incomplete + unreadable)
+    if skipped and warn:
+        trailing = not complete or all(n > complete[-1] for n in skipped)
         where = "trailing " if trailing else ""
-        warnings.warn(f"{path}: ignoring {len(incomplete)} incomplete {where}snapshot group(s) "
-                      f"{incomplete} (an interrupted write)", RuntimeWarning, stacklevel=3)
-    return complete, incomplete
+        damaged = f", {len(unreadable)} of them damaged" if unreadable else ""
+        warnings.warn(f"{path}: ignoring {len(skipped)} incomplete {where}snapshot group(s) "
+                      f"{skipped} (an interrupted write{damaged})", RuntimeWarning, stacklevel=3)
+    return complete, incomplete, unreadable
+
+
+def repair_snapshots(path) -> int:
+    """Rewrite ``path`` with only its complete snapshots, numbered as before; returns how many.
+
+    Needed when a kill left a damaged group (HDF5 cannot delete it). The complete groups are
+    copied object by object (bit-identical, filters kept) into a temporary file beside the
+    original, which then atomically replaces it.
+    """
+    path = Path(path)
+    with _check_file(path) as src:
+        complete, _, _ = _survey(path, src, warn=False)
+        tmp = path.with_name(f".{path.name}.repair.tmp")
+        try:
+            with h5py.File(tmp, "w") as dst:
+                for key, value in src.attrs.items():
+                    dst.attrs[key] = value
+                group = dst.create_group(_GROUP)
+                for name in complete:
+                    src.copy(src[_GROUP][name], group, name=name)
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise OutputPathError(path, f"cannot repair: {_reason(exc)}") from None
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+    return len(complete)
 
 
 class SnapshotWriter:
@@ -175,23 +218,28 @@ class SnapshotWriter:
             self._next = 0
 
     def _open_append(self, attrs: dict | None) -> h5py.File:
-        _check_file(self.path).close()
+        # check before changing anything: a refused append leaves the file as it was
+        with _check_file(self.path) as fh:
+            if attrs is not None:
+                given = validate_run_attrs(attrs)
+                for key in REQUIRED_ATTRS:
+                    old = _decode_attr(fh.attrs.get(key))
+                    if not np.array_equal(np.asarray(old), np.asarray(given[key])):
+                        raise InputError(f"snapshot attrs.{key}", given[key],
+                                         f"the value stored in {self.path} ({old!r}) when "
+                                         "appending to it")
+            damaged = bool(_survey(self.path, fh, warn=False)[2])
+        if damaged:
+            warnings.warn(f"{self.path}: rewriting the file without its damaged last snapshot "
+                          "group before appending", RuntimeWarning, stacklevel=3)
+            repair_snapshots(self.path)
         try:
             fh = h5py.File(self.path, "a")
         except OSError as exc:
             raise OutputPathError(self.path, f"cannot open for append: {_reason(exc)}") from None
-        complete, incomplete = _complete_names(self.path, fh)
+        complete, incomplete, _ = _survey(self.path, fh)
         for name in incomplete:
             del fh[_GROUP][name]
-        if attrs is not None:
-            given = validate_run_attrs(attrs)
-            for key in REQUIRED_ATTRS:
-                old = fh.attrs[key]
-                if not np.array_equal(np.asarray(_decode_attr(old)), np.asarray(given[key])):
-                    fh.close()
-                    raise InputError(f"snapshot attrs.{key}", given[key],
-                                     f"the value stored in {self.path} ({_decode_attr(old)!r}) "
-                                     "when appending to it")
         fh.flush()
         self._next = int(complete[-1]) + 1 if complete else 0
         return fh
@@ -265,7 +313,7 @@ class SnapshotReader:
         self.path = Path(path)
         self._file = _check_file(self.path)
         try:
-            self._names, _ = _complete_names(self.path, self._file)
+            self._names, _, _ = _survey(self.path, self._file)
             attrs = {k: _decode_attr(v) for k, v in self._file.attrs.items()}
             if "config" in attrs:
                 attrs["config"] = json.loads(attrs["config"])
