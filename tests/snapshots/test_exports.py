@@ -129,3 +129,25 @@ def test_pvd_collection(tmp_path, snap):
     sets = root.findall("Collection/DataSet")
     assert [s.get("file") for s in sets] == ["p0.vtp", "p1.vtp"]
     assert [float(s.get("timestep")) for s in sets] == [0.0, 0.1]
+
+
+def test_whole_run_exports(tmp_path, snap):
+    from granmix.snapshots import SnapshotWriter, export_lammps_dump, export_vtk_series
+
+    frames = [snap.make_frame(k, time=0.1 * k) for k in range(3)]
+    with SnapshotWriter(tmp_path / "run.h5", snap.run_attrs()) as w:
+        for f in frames:
+            w.write(f)
+    pvd, cpvd = export_vtk_series(tmp_path / "run.h5", tmp_path / "vtk")
+    sets = ET.parse(pvd).getroot().findall("Collection/DataSet")
+    assert [s.get("file") for s in sets] == [f"particles_{k:06d}.vtp" for k in range(3)]
+    np.testing.assert_array_equal(read_vtk_arrays(tmp_path / "vtk" / "particles_000002.vtp")
+                                  ["velocity"], frames[2].particles.velocity)
+    assert len(ET.parse(cpvd).getroot().findall("Collection/DataSet")) == 3
+    export_lammps_dump(tmp_path / "run.h5", tmp_path / "run.dump",
+                       contacts_path=tmp_path / "run.contacts", dt=1e-3)
+    atoms = read_lammps_dump(tmp_path / "run.dump")
+    assert [b.timestep for b in atoms] == [0, 100, 200]
+    back = frame_from_dump(atoms[1], read_lammps_dump(tmp_path / "run.contacts")[1])
+    snap.assert_frames_identical(Frame(frames[1].time, frames[1].box, frames[1].particles,
+                                       frames[1].contacts), back)

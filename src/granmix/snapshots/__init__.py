@@ -9,6 +9,7 @@ from granmix.snapshots.atomic import (
     ensure_writable_dir,
 )
 from granmix.snapshots.errors import OutputPathError, SnapshotFormatError
+from granmix.snapshots.export import export_lammps_dump, export_vtk_series
 from granmix.snapshots.hdf5 import (
     FORMAT_NAME,
     SCHEMA_VERSION,
@@ -46,6 +47,8 @@ __all__ = [
     "atomic_write_json",
     "atomic_write_text",
     "ensure_writable_dir",
+    "export_lammps_dump",
+    "export_vtk_series",
     "frame_from_dump",
     "open_snapshots",
     "read_lammps_dump",
