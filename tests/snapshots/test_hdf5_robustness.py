@@ -301,3 +301,77 @@ def test_sigkill_at_random_moments_never_loses_a_written_snapshot(tmp_path, snap
                 list(r)
             with SnapshotWriter(path, snap.run_attrs(), mode="a") as w:
                 assert w.write(snap.make_frame(0, time=-1.0)) == len(r)
+
+
+def test_nearly_full_disk_is_refused_before_writing(tmp_path, snap, monkeypatch):
+    from granmix.snapshots import atomic
+
+    path = tmp_path / "run.h5"
+    w = SnapshotWriter(path, snap.run_attrs())
+    w.write(snap.make_frame(0))
+    monkeypatch.setattr(atomic, "free_bytes", lambda folder: 3 << 20)  # 3 MB left
+    with pytest.raises(OutputPathError, match="nearly full.*1 snapshots before it are intact"):
+        w.write(snap.make_frame(1))
+    monkeypatch.undo()
+    assert w.write(snap.make_frame(2)) == 1  # still usable once space is back
+    w.close()
+    with open_snapshots(path) as r:
+        assert len(r) == 2
+
+
+FILL_DISK = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, sys.argv[2])
+    from conftest import make_frame, run_attrs
+    from granmix.snapshots import OutputPathError, SnapshotWriter
+    w = SnapshotWriter(sys.argv[1], run_attrs())
+    k = 0
+    try:
+        while True:
+            w.write(make_frame(k, n=3000, m=2000))
+            k += 1
+    except OutputPathError as exc:
+        print(k, exc)
+    w.close()
+""")
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """A real 8 MB file system (needs root and mount rights; skipped otherwise)."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    if os.geteuid() != 0 or subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(mnt)],
+            capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", str(mnt)], check=True)
+
+
+def test_real_disk_full_and_read_only_file_system(small_tmpfs, snap):
+    from granmix.snapshots import atomic_write_bytes, ensure_writable_dir
+
+    path = small_tmpfs / "run.h5"
+    out = subprocess.run([sys.executable, "-c", FILL_DISK, str(path), os.path.dirname(__file__)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    written, message = out.stdout.split(" ", 1)
+    assert "nearly full" in message and int(written) > 3
+    with open_snapshots(path) as r:  # refused before writing: the file is whole
+        assert len(r) == int(written)
+        list(r)
+    with pytest.raises(OutputPathError, match="ENOSPC"):
+        atomic_write_bytes(small_tmpfs / "big.bin", b"x" * (8 << 20))
+    assert sorted(p.name for p in small_tmpfs.iterdir()) == ["run.h5"]
+    subprocess.run(["mount", "-o", "remount,ro", str(small_tmpfs)], check=True)
+    with pytest.raises(OutputPathError, match="read-only"):
+        ensure_writable_dir(small_tmpfs)
+    with pytest.raises(OutputPathError, match="read-only"):
+        atomic_write_bytes(small_tmpfs / "run.json", b"{}")
+    with pytest.raises(OutputPathError, match="cannot create"):
+        SnapshotWriter(small_tmpfs / "new.h5", snap.run_attrs())
+    with open_snapshots(path) as r:  # still readable on the read-only mount
+        assert len(r) == int(written)

@@ -117,12 +117,20 @@ def atomic_write_json(path, obj, *, indent: int = 2, sort_keys: bool = True) -> 
     return atomic_write_text(path, text)
 
 
-def ensure_writable_dir(folder, *, create: bool = True) -> Path:
+def free_bytes(folder) -> int:
+    """Bytes available to this (unprivileged) user on the file system holding ``folder``."""
+    st = os.statvfs(folder)
+    return int(st.f_bavail) * int(st.f_frsize)
+
+
+def ensure_writable_dir(folder, *, create: bool = True, min_free_bytes: int = 0) -> Path:
     """Check that ``folder`` is (or can be made) a folder we can create files in.
 
     Creates it (with parents) when ``create``; then creates and removes a probe file, which is
     the only test that also catches read-only mounts and ACLs (``os.access`` does not, and it
     says yes to root everywhere).
+
+    ``min_free_bytes``: also refuse when less space than this is free (a run's expected output).
 
     Raises
     ------
@@ -152,4 +160,9 @@ def ensure_writable_dir(folder, *, create: bool = True) -> Path:
             os.unlink(probe)
         except OSError:
             pass
+    if min_free_bytes:
+        free = free_bytes(folder)
+        if free < min_free_bytes:
+            raise OutputPathError(folder, f"only {free / 1e6:.1f} MB free, "
+                                          f"{min_free_bytes / 1e6:.1f} MB needed")
     return folder

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import warnings
 from importlib import metadata
 from pathlib import Path
@@ -29,6 +30,7 @@ import h5py
 import numpy as np
 
 from granmix.core.errors import InputError
+from granmix.snapshots import atomic
 from granmix.snapshots.atomic import describe_os_error
 from granmix.snapshots.errors import OutputPathError, SnapshotFormatError
 from granmix.snapshots.metadata import REQUIRED_ATTRS, validate_run_attrs
@@ -37,6 +39,11 @@ from granmix.snapshots.schema import COMPLETE_ATTR, COMPRESSIONS, read_frame, wr
 FORMAT_NAME = "granmix-snapshots"
 SCHEMA_VERSION = 1
 _GROUP = "snapshots"
+#: Free space kept in reserve beyond twice a snapshot's size [bytes]: HDF5 cannot recover
+#: from a full disk in the middle of a write (measured: the whole file became unreadable), so a
+#: write that might not fit is refused before it starts.
+DISK_RESERVE_BYTES = 4 << 20
+_METADATA_BYTES = 64 << 10
 _NAME_WIDTH = 6
 
 
@@ -61,10 +68,10 @@ def _open_read_only(path: Path) -> h5py.File:
     HDF5 insists on the writer's locking setting, so try again with it."""
     try:
         return h5py.File(path, "r", locking=False)
-    except OSError as first:
+    except (OSError, RuntimeError) as first:
         try:
             return h5py.File(path, "r")
-        except OSError:
+        except (OSError, RuntimeError):
             raise first from None
 
 
@@ -82,7 +89,7 @@ def _check_file(path: Path) -> h5py.File:
         fh = _open_read_only(path)
     except SnapshotFormatError:
         raise
-    except OSError as exc:
+    except (OSError, RuntimeError) as exc:
         raise SnapshotFormatError(path, f"is a damaged or truncated HDF5 file ({exc})") from None
     try:
         _check_format(path, fh)
@@ -156,7 +163,7 @@ def repair_snapshots(path) -> int:
             with open(tmp, "rb") as fh:
                 os.fsync(fh.fileno())
             os.replace(tmp, path)
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             raise OutputPathError(path, f"cannot repair: {_reason(exc)}") from None
         finally:
             if tmp.exists():
@@ -204,18 +211,41 @@ class SnapshotWriter:
             if mode == "x" and self.path.exists():
                 raise OutputPathError(self.path, "exists already; overwrite it explicitly "
                                                  "(mode 'w', --force) or append (mode 'a')")
+            self._file = None
             try:
                 self._file = h5py.File(self.path, "w")
-            except OSError as exc:
+                for key, value in stored.items():
+                    self._file.attrs[key] = value
+                self._file.attrs["format"] = FORMAT_NAME
+                self._file.attrs["schema_version"] = SCHEMA_VERSION
+                self._file.attrs["granmix_version"] = _granmix_version()
+                self._file.create_group(_GROUP)
+                self._file.flush()
+            except (OSError, RuntimeError) as exc:
+                self._discard_new_file()
                 raise OutputPathError(self.path, f"cannot create: {_reason(exc)}") from None
-            for key, value in stored.items():
-                self._file.attrs[key] = value
-            self._file.attrs["format"] = FORMAT_NAME
-            self._file.attrs["schema_version"] = SCHEMA_VERSION
-            self._file.attrs["granmix_version"] = _granmix_version()
-            self._file.create_group(_GROUP)
-            self._file.flush()
             self._next = 0
+
+    def _discard_handle(self) -> None:
+        """Drop the file handle after a failed write: further writes are refused."""
+        fh, self._file = self._file, None
+        try:
+            fh.close()
+        except Exception:  # closing writes metadata, which may fail again
+            pass
+
+    def _discard_new_file(self) -> None:
+        """Remove a file we created but could not finish (no half-made file is left)."""
+        if self._file is not None:
+            try:
+                self._file.close()
+            except Exception:  # the disk is full: closing may fail too
+                pass
+            self._file = None
+        try:
+            self.path.unlink()
+        except OSError:
+            pass
 
     def _open_append(self, attrs: dict | None) -> h5py.File:
         # check before changing anything: a refused append leaves the file as it was
@@ -235,7 +265,7 @@ class SnapshotWriter:
             repair_snapshots(self.path)
         try:
             fh = h5py.File(self.path, "a")
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             raise OutputPathError(self.path, f"cannot open for append: {_reason(exc)}") from None
         complete, incomplete, _ = _survey(self.path, fh)
         for name in incomplete:
@@ -247,13 +277,20 @@ class SnapshotWriter:
     def write(self, frame) -> int:
         """Append ``frame`` (a :class:`granmix.core.Frame`) as the next complete snapshot.
 
-        Raises :class:`OutputPathError` if the disk fills up; the file then still holds every
-        snapshot written before (the unfinished group is removed, or skipped by readers).
+        Raises
+        ------
+        OutputPathError
+            Before writing, when less than twice the snapshot's size plus
+            :data:`DISK_RESERVE_BYTES` is free: the file keeps every snapshot written before
+            and the writer stays usable. During the write, when the OS refuses (the disk
+            filled up meanwhile): the writer is closed and the file may be damaged, since
+            HDF5's own metadata may be half-written.
         """
         if self._file is None:
             raise ValueError(f"{self.path}: the snapshot writer is closed")
         index = self._next
         name = f"{index:0{_NAME_WIDTH}d}"
+        self._check_space(frame, index)
         try:
             group = self._file[_GROUP].create_group(name)
             group.attrs["index"] = np.int64(index)
@@ -261,25 +298,50 @@ class SnapshotWriter:
             self._file.flush()
             group.attrs[COMPLETE_ATTR] = True
             self._file.flush()
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             try:
                 if name in self._file[_GROUP]:
                     del self._file[_GROUP][name]
+                self._file.flush()
             except Exception:  # best effort: readers skip an unfinished group anyway
                 pass
+            self._discard_handle()
             raise OutputPathError(self.path, f"snapshot {index} not written: {_reason(exc)}; "
-                                             f"the {index} snapshots before it are intact") \
-                from None
+                                             "the file may be damaged (HDF5 does not always "
+                                             "recover from a failed write)") from None
         self._next = index + 1
         return index
+
+    def _check_space(self, frame, index: int) -> None:
+        p, c = frame.particles, frame.contacts
+        size = sum(np.asarray(getattr(p, n)).nbytes for n in
+                   ("id", "phase", "radius", "mass", "position", "velocity", "omega", "frozen"))
+        size += sum(np.asarray(getattr(c, n)).nbytes for n in ("i", "j", "force", "branch",
+                                                                "point"))
+        size += _METADATA_BYTES
+        need = 2 * size + DISK_RESERVE_BYTES
+        try:
+            free = atomic.free_bytes(self.path.parent)
+        except OSError:
+            return  # no statvfs here: rely on the write's own error
+        if free < need:
+            raise OutputPathError(self.path, f"snapshot {index} not written: the disk is nearly "
+                                             f"full ({free / 1e6:.1f} MB free, {need / 1e6:.1f} "
+                                             f"MB needed); the {index} snapshots before it are "
+                                             "intact: free space and resume")
 
     def __len__(self) -> int:
         return self._next
 
     def close(self) -> None:
+        """Close the file; a failure to write HDF5's last metadata (disk full) is reported as
+        OutputPathError, after which the complete snapshots written before stay readable."""
         if self._file is not None:
-            self._file.close()
-            self._file = None
+            fh, self._file = self._file, None
+            try:
+                fh.close()
+            except (OSError, RuntimeError) as exc:
+                raise OutputPathError(self.path, f"closing failed: {_reason(exc)}") from None
 
     def __enter__(self) -> SnapshotWriter:
         return self
@@ -294,8 +356,16 @@ class SnapshotWriter:
             pass
 
 
-def _reason(exc: OSError) -> str:
-    return describe_os_error(exc) if exc.errno else str(exc)
+def _reason(exc: Exception) -> str:
+    """One-line reason for an I/O failure; HDF5 reports a failed flush as a RuntimeError whose
+    text carries the errno ("errno = 28, error message = 'No space left on device'")."""
+    if isinstance(exc, OSError) and exc.errno:
+        return describe_os_error(exc)
+    found = re.search(r"errno = (\d+)", str(exc))
+    if found:
+        code = int(found.group(1))
+        return describe_os_error(OSError(code, os.strerror(code)))
+    return str(exc).splitlines()[0]
 
 
 class SnapshotReader:
@@ -321,7 +391,7 @@ class SnapshotReader:
             group = self._file[_GROUP]
             self.times = np.array([group[n].attrs["time"] for n in self._names], dtype=np.float64)
             self.indices = np.array([int(n) for n in self._names], dtype=np.int64)
-        except (KeyError, ValueError, OSError) as exc:
+        except (KeyError, ValueError, OSError, RuntimeError) as exc:
             self._file.close()
             raise SnapshotFormatError(self.path, f"has damaged metadata ({exc})") from None
 
@@ -339,7 +409,7 @@ class SnapshotReader:
             raise ValueError(f"{self.path}: the snapshot file is closed")
         try:
             return read_frame(self._file[_GROUP][name])
-        except (KeyError, ValueError, OSError) as exc:
+        except (KeyError, ValueError, OSError, RuntimeError) as exc:
             raise SnapshotFormatError(self.path, f"snapshot /{_GROUP}/{name} is damaged "
                                                  f"({exc})") from None
 
