@@ -52,6 +52,10 @@ def test_plate_of_mixture_and_of_d_max():
     assert eps_small == pytest.approx(0.5, abs=(2.5e-3) ** 3 / v.sum())  # one large grain
     big = rough_plate(BI, 8 * D, 8 * D, 0.0, seed=4, sizes="d_max")
     assert np.all(big.radius == 2.5e-3) and np.all(big.phase == 1)
+    # a phase present with fraction 0 is not a plate size
+    absent = Mixture((Phase(2e-3), Phase(5e-3), Phase(8e-3)), (0.5, 0.5, 0.0))
+    plate = rough_plate(absent, 8 * D, 8 * D, 0.0, seed=4, sizes="d_max")
+    assert np.all(plate.phase == 1)
     rho = BI.phases[1].density
     np.testing.assert_allclose(big.mass, rho * np.pi * 5e-3**3 / 6, rtol=1e-14)
 

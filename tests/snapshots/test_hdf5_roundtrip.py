@@ -100,6 +100,17 @@ def test_run_attrs_from_a_mixture(tmp_path, snap):
         run_attrs(mix, "couette", [0, 0, 0])
 
 
+def test_wall_names_that_hdf5_cannot_hold_are_refused(tmp_path, snap):
+    f = snap.make_frame()
+    bad = Frame(f.time, f.box, f.particles, f.contacts, walls={"top/y": 1.0})
+    with SnapshotWriter(tmp_path / "s.h5", snap.run_attrs()) as w:
+        with pytest.raises(InputError, match="frame.walls"):
+            w.write(bad)
+        assert w.write(f) == 0  # the refused frame left nothing behind
+    with open_snapshots(tmp_path / "s.h5") as r:
+        assert len(r) == 1
+
+
 def test_missing_required_metadata(tmp_path, snap):
     attrs = snap.run_attrs()
     del attrs["rho_s"]

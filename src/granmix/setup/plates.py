@@ -83,9 +83,10 @@ def plate_grains(mixture: Mixture, area: float, coverage: float, sizes: str):
     size distribution); ``"d_max"``: all grains of the largest phase.
     """
     if sizes == "d_max":
-        order = np.argsort(-mixture.diameters, kind="stable")
+        present = np.flatnonzero(mixture.volume_fractions > 0)
+        largest = present[np.argmax(mixture.diameters[present])]  # first of equal sizes
         eps = np.zeros(mixture.n_phases)
-        eps[order[0]] = 1.0
+        eps[largest] = 1.0
     elif sizes == "mixture":
         eps = mixture.volume_fractions
     else:

@@ -309,6 +309,12 @@ class SnapshotWriter:
             raise OutputPathError(self.path, f"snapshot {index} not written: {_reason(exc)}; "
                                              "the file may be damaged (HDF5 does not always "
                                              "recover from a failed write)") from None
+        except Exception:
+            # not an I/O failure (a malformed frame): drop the unfinished group, keep writing
+            if name in self._file[_GROUP]:
+                del self._file[_GROUP][name]
+            self._file.flush()
+            raise
         self._next = index + 1
         return index
 

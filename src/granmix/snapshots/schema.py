@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from granmix.core.errors import InputError
 from granmix.core.frame import Box, Contacts, Frame, Particles
 
 PARTICLE_FIELDS = ("id", "phase", "radius", "mass", "position", "velocity", "omega", "frozen")
@@ -60,6 +61,8 @@ def write_frame(group, frame: Frame, *, compression: str | None = "gzip") -> Non
         _put(contacts, name, getattr(frame.contacts, name), compression)
     walls = group.create_group("walls")
     for key, value in frame.walls.items():
+        if not key or "/" in key or key == ".":
+            raise InputError("frame.walls", key, "names without '/' (HDF5 paths)")
         _put(walls, key, np.asarray(value, dtype=np.float64), compression)
 
 
