@@ -134,3 +134,19 @@ def test_half_list_matches_brute_force_polydisperse_le(kit):
 
 def test_openmp_threading_layer_selected():
     assert threading_layer() == "omp"
+
+
+def test_neighbour_list_overflow_regrows(kit):
+    """A skin of one diameter puts ~18 pairs per particle in the list, over the initial
+    capacity of 8 per particle: the build detects the overflow, grows and redoes it."""
+    mix = kit.mono()
+    state, box = kit.lattice_gas(6, 0.55, seed=9)
+    d = 0.005
+    sim = kit.Simulation(state, box, kit.law_for(mix, 1e5), skin=d, threads=1)
+    p = sim.frame().particles
+    delta, _ = box.minimum_image((p.position[None] - p.position[:, None]).reshape(-1, 3))
+    dist = np.linalg.norm(delta, axis=1).reshape(len(p), len(p))
+    expected = np.count_nonzero(np.triu(dist < 2 * d, k=1))
+    assert expected > 8 * len(p)
+    assert sim.n_pairs == expected
+    sim.run(200)  # and runs

@@ -42,6 +42,9 @@ Design notes
   (``loop.advance``), so Python runs only between rebuilds and callbacks.
 - Instability guard: NaN/inf or an overlap above ``max_overlap_fraction`` (default 5 %) of the
   smaller diameter stops the run with InstabilityError naming step, pair and likely causes.
+- Numba's on-disk cache keys a kernel on its own source file only: after editing
+  ``contact/models.py`` or ``contact/pair.py`` (inlined into the kernels of ``forces.py`` and
+  ``observe.py``), delete ``src/granmix/engine/**/__pycache__/*.nbi`` or stale code runs.
 - Top-plate servo: :class:`PressureServo` (damped rigid-body equation by default, or a
   proportional velocity law); :class:`BoxServo` holds sigma_yy of a Lees-Edwards box by affine
   rescaling of y (``d ln Ly/dt = (sigma_yy - P)/(K tau)``), ``sim.sigma_yy`` is its measure.
