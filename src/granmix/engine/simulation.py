@@ -290,14 +290,19 @@ class Simulation(RigidGroupMixin):
         every = n_steps if every is None else int(every)
         if callback is not None and every <= 0:
             raise InputError("every", every, ">= 1")
-        numba.set_num_threads(self.threads)
+        previous = numba.get_num_threads()
         done = 0
-        while done < n_steps:
-            seg = min(n_steps - done, every) if every > 0 else n_steps - done
-            self._advance(seg)
-            done += seg
-            if callback is not None:
-                callback(self)
+        try:
+            while done < n_steps:
+                seg = min(n_steps - done, every) if every > 0 else n_steps - done
+                numba.set_num_threads(self.threads)  # callbacks may run numba code too
+                self._advance(seg)
+                done += seg
+                if callback is not None:
+                    numba.set_num_threads(previous)
+                    callback(self)
+        finally:
+            numba.set_num_threads(previous)
 
     def _advance(self, n_steps: int):
         left = n_steps
