@@ -39,7 +39,14 @@ Design notes
   bit-identical results for a given thread count. The OpenMP threading layer is selected here
   (about 4 us per parallel region against about 200 us for TBB, DESIGN.md).
 - Integrators: symplectic Euler (MFIX default) and velocity Verlet; many steps per compiled call
-  (``loop.advance``), so Python runs only between rebuilds and callbacks.
+  (``loop.advance``), so Python runs only between rebuilds and callbacks. With forces
+  evaluated at the latest velocities the two produce the same positions (leapfrog
+  equivalence); velocity Verlet reports velocities at the same instant as positions, which is
+  what energy bookkeeping needs.
+- Shared machines: OpenMP's default wait policy spins; when other processes keep the cores
+  busy a parallel region can cost ~1 ms instead of ~4 us. Set ``OMP_WAIT_POLICY=passive``
+  (before the first parallel call) or use ``threads=1`` there; small systems default to one
+  thread (``Simulation`` docstring).
 - Instability guard: NaN/inf or an overlap above ``max_overlap_fraction`` (default 5 %) of the
   smaller diameter stops the run with InstabilityError naming step, pair and likely causes.
 - Numba's on-disk cache keys a kernel on its own source file only: after editing
@@ -74,21 +81,21 @@ from granmix.engine.timestep import (  # noqa: E402
 
 
 def threading_layer() -> str:
-    """The numba threading layer in use (runs a tiny parallel kernel first if needed)."""
-    from granmix.engine.integrate import integrate  # noqa: F401  (import keeps layers honest)
-
+    """The numba threading layer in use (runs a tiny parallel kernel first if none ran yet)."""
     try:
         return _numba.threading_layer()
-    except ValueError:
+    except ValueError:  # no parallel region has run in this process yet
         import numpy as np
 
-        from granmix.engine.neighbours import balanced_chunks  # noqa: F401
+        from granmix.engine.boundary import BP_SIZE
+        from granmix.engine.integrate import integrate
 
-        _warm = np.zeros((1, 1, 3))
-        integrate(1, True, 0.0, False, 0.0, np.zeros((1, 3)), np.zeros((1, 3)),
-                  np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), _warm, _warm.copy(),
-                  np.ones(1), np.ones(1), np.ones(1), np.zeros(3),
-                  np.array([0, 0, 0, 1, 1, 1] + [0.0] * 10), np.zeros((1, 3)), np.zeros((1, 3)))
+        box = np.zeros(BP_SIZE)
+        box[3:6] = 1.0
+        one3 = np.zeros((1, 3))
+        integrate(1, True, 0.0, False, 0.0, one3, one3.copy(), one3.copy(), one3.copy(),
+                  one3.copy(), np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.ones(1), np.ones(1),
+                  np.ones(1), np.zeros(3), box, one3.copy(), np.zeros((1, 3)))
         return _numba.threading_layer()
 
 
