@@ -8,7 +8,7 @@ velocity, which a :class:`RigidGroup` sets for all its members.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -168,7 +168,6 @@ class RigidGroup:
     name: str
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     servo: PressureServo | None = None
-    extra: dict = field(default_factory=dict)
 
 
 @dataclass
