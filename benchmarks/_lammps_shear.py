@@ -79,9 +79,10 @@ def run_job(commands: list[str], runs: list[dict], *, ranks: int = 1, omp_thread
     return result
 
 
-def parse_loop_times(log: str) -> list[float]:
-    """``Loop time of T on P procs`` of each run, in order [s]."""
-    return [float(m) for m in re.findall(r"^Loop time of ([0-9.eE+-]+) on", log, re.M)]
+def parse_loop_times(log: str) -> list[tuple[float, int]]:
+    """(T, steps) of each ``Loop time of T on P procs for S steps`` line, in order."""
+    pattern = r"^Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps"
+    return [(float(t), int(n)) for t, n in re.findall(pattern, log, re.M)]
 
 
 def parse_breakdown(log: str) -> dict[str, float]:

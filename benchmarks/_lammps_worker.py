@@ -1,7 +1,8 @@
 """One LAMMPS job, run as ``[mpiexec -n R] python _lammps_worker.py job.json``.
 
 The job file (JSON) holds ``commands`` (LAMMPS input lines run once, the set-up), ``runs`` (a list
-of ``{"label", "steps"}``: each is one ``run`` command timed on its own), optional ``cmdargs``
+of ``{"label", "steps", "pre"}``: each is one ``run`` command timed on its own, after the
+commands in ``pre``), optional ``cmdargs``
 (e.g. ``["-sf", "omp", "-pk", "omp", "2"]``), ``log`` (LAMMPS log file) and ``result`` (JSON
 written by rank 0: per run, wall seconds around ``run`` and the equal-style variables named in
 ``report``, evaluated after the run). Kept free of granmix so it runs under any Python that has
@@ -32,6 +33,7 @@ def main(job_path: str) -> None:
     out = {"ranks": lmp.extract_setting("world_size"), "setup_s": time.perf_counter() - t0,
            "natoms": lmp.get_natoms(), "runs": []}
     for run in job.get("runs", []):
+        lmp.commands_list(run.get("pre", []))
         t0 = time.perf_counter()
         lmp.command(f"run {int(run['steps'])}")
         wall = time.perf_counter() - t0

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import tempfile
 from datetime import UTC, datetime
@@ -72,29 +73,32 @@ def state_file(case: str, problem: ShearLE, tmp: Path) -> Path:
         path = DATA / "shear-le-4000-phi0.585.data"
         if not path.exists():
             DATA.mkdir(exist_ok=True)
-            dense_state(problem, shared_state_path(), path, 0.585, ranks=2,
+            dense_state(problem, shared_state_path(), path, 0.585, ranks=1,
                         skin=SKIN_D * problem.diameter)
         return path
     raise SystemExit(f"unknown case {case!r}")
 
 
 def time_lammps(path: Path, problem: ShearLE, *, ranks: int, steps: int, repeats: int,
-                warmup: int, tmp: Path, omp_threads: int = 0) -> dict:
-    """LAMMPS on shear-LE from ``path``: ``warmup`` untimed steps then ``repeats`` x ``steps``."""
+                warmup: int, tmp: Path, omp_threads: int = 0, budget_s: float = 1e9) -> dict:
+    """LAMMPS on shear-LE from ``path``: ``warmup`` untimed steps then ``repeats`` x ``steps``
+    (``timer timeout budget_s`` ends them early, on every rank at once)."""
     final = tmp / f"lammps-final-{ranks}-{omp_threads}.data"
+    timeout = [f"timer timeout {int(math.ceil(budget_s))} every 100"]
     runs = [{"label": "warmup", "steps": warmup}] + [
-        {"label": f"timed{k}", "steps": steps} for k in range(repeats)]
+        {"label": f"timed{k}", "steps": steps, "pre": timeout if k == 0 else []}
+        for k in range(repeats)]
     res = run_job(base_commands(problem, path, skin=SKIN_D * problem.diameter, newton="off"),
                   runs, ranks=ranks, omp_threads=omp_threads,
-                  after=[f"write_data {final} nocoeff"])
-    loops = res["loop_s"][1:] if len(res["loop_s"]) == len(runs) else [
-        r["wall_s"] for r in res["runs"][1:]]
-    data = read_lammps_data(final)
+                  after=["timer timeout off", f"write_data {final} nocoeff"])
     n = res["natoms"]
+    timed = [(t, k) for t, k in res["loop_s"][1:] if k > 0]
+    data = read_lammps_data(final)
     return {
         "engine": "lammps" + ("-omp" if omp_threads else ""), "n": n, "ranks": ranks,
-        "threads": omp_threads or ranks, "steps": steps, "repeats": repeats, "wall_s": loops,
-        "rate": n * steps / min(loops), "phi": data.volume_fraction,
+        "threads": omp_threads or ranks, "steps": [k for _, k in timed],
+        "wall_s": [t for t, _ in timed], "rate": max(n * k / t for t, k in timed),
+        "phi": data.volume_fraction,
         "Z": contact_number(data.position, data.radius, data.lo, data.hi, data.tilt[0]),
         "Z_engine": res["runs"][-1]["Z"], "breakdown_percent": res["breakdown"],
         "neighbor_builds": res["neighbor_builds"][1:], "setup_s": res["setup_s"],
@@ -104,8 +108,13 @@ def time_lammps(path: Path, problem: ShearLE, *, ranks: int, steps: int, repeats
 def main(argv=None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="N = 4000 only")
-    parser.add_argument("--steps", type=int, default=None, help="timed steps per repeat")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=None,
+                        help="timed steps per repeat (default: 2e7 / N, at least 1000)")
+    parser.add_argument("--repeats", type=int, default=6, help="timed repeats per round")
+    parser.add_argument("--rounds", type=int, default=2,
+                        help="rounds of (granmix, LAMMPS) x (1, 2 cores); the best repeat counts")
+    parser.add_argument("--budget", type=float, default=None,
+                        help="seconds per engine, core count and round (default 25, full 40)")
     parser.add_argument("--warmup", type=int, default=1000)
     parser.add_argument("--cases", nargs="*", default=None,
                         help="subset of 500 4000 32000 dense (default: all; --quick: 4000)")
@@ -126,21 +135,22 @@ def main(argv=None) -> float:
         for case in cases:
             path = state_file(case, problem, tmp)
             data = read_lammps_data(path)
-            # about 1e8 particle-steps per repeat (~10 s at 1e7/s), at least 2000 steps
-            steps = args.steps or max(2000, int(1e8 // len(data) // 1000 * 1000))
-            for cores in (1, 2):
-                g = time_engine(data, problem, threads=cores, steps=steps, repeats=args.repeats,
-                                warmup=args.warmup, skin=SKIN_D * problem.diameter)
-                lmp = time_lammps(path, problem, ranks=cores, steps=steps, repeats=args.repeats,
-                                  warmup=args.warmup, tmp=tmp)
-                for r in (g, lmp):
-                    r.update(case=case, cores=cores)
-                    results.append(r)
-                    print(_line(r), flush=True)
+            steps = args.steps or max(1000, int(2e7 // len(data) // 1000 * 1000))
+            budget = args.budget or (25.0 if args.quick else 40.0)
+            timing = {"steps": steps, "repeats": args.repeats, "warmup": args.warmup,
+                      "budget_s": budget}
+            for rnd in range(args.rounds):
+                for cores in (1, 2):
+                    g = time_engine(data, problem, threads=cores,
+                                    skin=SKIN_D * problem.diameter, **timing)
+                    lmp = time_lammps(path, problem, ranks=cores, tmp=tmp, **timing)
+                    for r in (g, lmp):
+                        r.update(case=case, cores=cores, round=rnd)
+                        results.append(r)
+                        print(_line(r), flush=True)
             if args.omp:
-                r = time_lammps(path, problem, ranks=1, omp_threads=2, steps=steps,
-                                repeats=args.repeats, warmup=args.warmup, tmp=tmp)
-                r.update(case=case, cores=2)
+                r = time_lammps(path, problem, ranks=1, omp_threads=2, tmp=tmp, **timing)
+                r.update(case=case, cores=2, round=0)
                 results.append(r)
                 print(_line(r), flush=True)
     ratios = _ratios(results)
@@ -148,7 +158,12 @@ def main(argv=None) -> float:
     _save(args.out, args.quick, problem, machine, why, results, ratios)
     from rich.console import Console
 
-    Console(width=120).print(results_table(results))
+    best = {}
+    for r in results:  # the table shows each engine's fastest round
+        key = (r["engine"], r["case"], r["cores"])
+        if key not in best or r["rate"] > best[key]["rate"]:
+            best[key] = r
+    Console(width=120).print(results_table(list(best.values())))
     for (case, cores), ratio in sorted(ratios.items()):
         print(f"ratio granmix/lammps case={case} cores={cores}: {ratio:.3f}")
     ratio = ratios.get(("4000", 2), float("nan"))
@@ -166,6 +181,7 @@ def _line(r: dict) -> str:
         extra = " ".join(f"{k}={v:.0f}%" for k, v in r["breakdown_percent"].items())
         extra += f" nbuilds={r['neighbor_builds']}"
     return (f"{r['engine']:<10} case={r['case']:<5} N={r['n']:<6} cores={r['cores']} "
+            f"round={r.get('round', 0)} "
             f"rate={r['rate']:.3e} particle-steps/s Z={r['Z']:.2f} {extra}")
 
 
@@ -173,7 +189,8 @@ def _ratios(results: list[dict]) -> dict:
     best = {}
     for r in results:
         if r["engine"] in ("granmix", "lammps"):
-            best[(r["engine"], r["case"], r["cores"])] = r["rate"]
+            key = (r["engine"], r["case"], r["cores"])
+            best[key] = max(best.get(key, 0.0), r["rate"])
     return {(case, cores): rate / best[("lammps", case, cores)]
             for (engine, case, cores), rate in best.items()
             if engine == "granmix" and ("lammps", case, cores) in best}

@@ -22,7 +22,7 @@ import numpy as np
 
 from granmix.core import InputError
 from granmix.materials import damping_ratio
-from granmix.setup.lammps_data import LammpsData, read_lammps_data, replicate
+from granmix.setup.lammps_data import LammpsData, from_frame, read_lammps_data, replicate
 
 SHARED_STATE_NAME = "bench/shear-le-4000.data"
 
@@ -246,21 +246,6 @@ def make_simulation(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: 
                       skin=skin, threads=threads)
 
 
-def to_lammps_data(sim, comment: str = "granmix state") -> LammpsData:
-    """The simulation's current state as :class:`LammpsData` (orthogonal positions; the tilt
-    is the Lees-Edwards offset, within [-Lx/2, Lx/2) as LAMMPS requires)."""
-    frame = sim.frame()
-    p, box = frame.particles, frame.box
-    density = p.mass / (4.0 / 3.0 * np.pi * p.radius**3)
-    n = len(p)
-    return LammpsData(ids=p.id, types=p.phase + 1, diameter=2.0 * p.radius, density=density,
-                      position=np.array(p.position), image=np.zeros((n, 3), np.int64),
-                      velocity=np.array(p.velocity), omega=np.array(p.omega),
-                      lo=np.array(box.lo), hi=np.array(box.hi),
-                      tilt=np.array([box.xy_offset, 0.0, 0.0]),
-                      n_types=int(p.phase.max()) + 1, comment=comment)
-
-
 def array_bytes(obj, _seen=None) -> int:
     """Bytes of every distinct numpy array reachable from ``obj`` through attributes,
     dicts, lists and tuples (views counted once, by their base)."""
@@ -322,10 +307,12 @@ def _copy_boundary(boundary):
 
 def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int = 1,
                 steps: int = 10_000, repeats: int = 3, warmup: int = 1000,
-                integrator: str = "euler", skin: float | None = None) -> dict:
+                integrator: str = "euler", skin: float | None = None,
+                budget_s: float = math.inf) -> dict:
     """Time granmix on shear-LE from ``data``: ``warmup`` steps (compilation, first lists),
-    then ``repeats`` runs of ``steps`` steps. The rate is N x steps / wall of the fastest repeat
-    (others are noise from a shared machine); also Z, memory and where the time goes."""
+    then ``repeats`` runs of ``steps`` steps (fewer, but at least two, once ``budget_s`` seconds
+    are spent). The rate is N x steps / wall of the fastest repeat (the others carry the noise
+    of a shared machine); also Z, memory and where the time goes."""
     import time
     import tracemalloc
 
@@ -336,10 +323,13 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
     for key in sim.timings:
         sim.timings[key] = 0 * sim.timings[key]
     walls = []
-    for _ in range(repeats):
+    for k in range(repeats):
+        if k >= 2 and sum(walls) > budget_s:
+            break
         t0 = time.perf_counter()
         sim.run(steps)
         walls.append(time.perf_counter() - t0)
+    repeats = len(walls)
     n = len(data)
     timings = dict(sim.timings)
     total = sum(walls)
@@ -381,7 +371,7 @@ def preshear(data: LammpsData, strain: float, problem: ShearLE = ShearLE(),
 
     sim = make_simulation(data, problem, threads=threads or numba.get_num_threads())
     sim.run(int(math.ceil(strain * problem.steps_per_strain)))
-    return to_lammps_data(sim, comment=f"{data.comment} | sheared {strain} by granmix")
+    return from_frame(sim.frame(), comment=f"{data.comment} | sheared {strain} by granmix")
 
 
 def bench_state(case: str, problem: ShearLE = ShearLE(), *, cache_dir: Path | None = None,

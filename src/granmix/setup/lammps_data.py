@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granmix.core import Box, InputError, Particles
+from granmix.core import Box, Frame, InputError, Particles
 
 _SPHERE_COLUMNS = "'atom-ID atom-type diameter density x y z [ix iy iz]' (7 or 10 numbers)"
 _VELOCITY_COLUMNS = "'atom-ID vx vy vz wx wy wz' (7 numbers)"
@@ -359,3 +359,20 @@ def replicate(data: LammpsData, counts: tuple[int, int, int], shear_rate: float)
         tilt=np.array([ny * data.tilt[0], 0.0, 0.0]),
         comment=f"{data.comment} | replicated {nx}x{ny}x{nz} by granmix",
     )
+
+
+def from_frame(frame: Frame, comment: str = "granmix state") -> LammpsData:
+    """A frame as :class:`LammpsData`: positions as in the frame (the orthogonal box; LAMMPS'
+    ``read_data`` maps them into its tilted box), tilt xy = the Lees-Edwards offset, type =
+    phase + 1, density from mass and radius. Frozen flags and contacts are not kept."""
+    p, box = frame.particles, frame.box
+    if abs(box.xy_offset) > 0.5 * box.lengths[0]:
+        raise InputError("frame.box.xy_offset", box.xy_offset, "within [-Lx/2, Lx/2] (LAMMPS)")
+    n = len(p)
+    return LammpsData(
+        ids=np.array(p.id), types=np.array(p.phase + 1, np.int32), diameter=2.0 * p.radius,
+        density=p.mass / (4.0 / 3.0 * np.pi * p.radius**3), position=np.array(p.position),
+        image=np.zeros((n, 3), np.int64), velocity=np.array(p.velocity),
+        omega=np.array(p.omega), lo=np.array(box.lo), hi=np.array(box.hi),
+        tilt=np.array([box.xy_offset, 0.0, 0.0]), n_types=int(p.phase.max()) + 1 if n else 1,
+        comment=comment)
