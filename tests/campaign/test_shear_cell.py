@@ -143,3 +143,37 @@ def test_gravity_along_minus_y_makes_the_profile_non_linear(tmp_path):
     rate_lower = np.polyfit(y[lower], vx[lower], 1)[0]
     rate_upper = np.polyfit(y[upper], vx[upper], 1)[0]
     assert rate_upper > 2.0 * max(rate_lower, 1e-9)
+
+
+LEES_EDWARDS = """
+seed = 2
+[cell]
+kind = "lees_edwards"
+length_x = 6.0
+length_z = 6.0
+bed_height = 6.0
+[state]
+inertial_number = 0.1
+[protocol]
+compaction_time = 30.0
+max_transient_strain = 4.0
+[sampling]
+interval_strain = 0.05
+window_strain = 2.0
+"""
+
+
+def test_lees_edwards_bulk_cell_sets_I_and_holds_P(tmp_path):
+    """The wall-free cell imposes gammadot directly: the measured bulk I equals the target
+    within 10 % (measured 0.103 for 0.1) and the box servo holds sigma_yy within 1 %."""
+    cfg = tmp_path / "le.toml"
+    cfg.write_text(LEES_EDWARDS)
+    out = tmp_path / "le"
+    granmix("run", str(cfg), "--out", str(out), "--quiet")
+    granmix("cg", str(out))
+    info = json.loads((out / "run.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())
+    assert info["geometry"] == "lees_edwards" and info["n_wall_particles"] == 0
+    assert info["pressure_error"] < 0.01
+    assert summary["I"]["value"] == pytest.approx(0.1, rel=0.1)
+    assert summary["P"]["value"] == pytest.approx(2000.0, rel=0.05)

@@ -9,7 +9,7 @@ servo. Gravity: none, along -y, or tilted by the slope angle from -y towards +x.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -154,6 +154,32 @@ class Cell:
     def top_face_y(self, frame) -> float:
         p = frame.particles
         return self._face_y(self.top_face_ids, p.id, p.position[:, 1])
+
+    def set_drive(self, V: float) -> None:
+        """Top-plate x velocity [m/s]."""
+        self.simulation.set_group_velocity("top", vx=V)
+
+    def run_chunk(self, n_steps: int) -> dict:
+        """Run; chunk means of the plate's normal and shear stress [Pa] (grains on the plate)."""
+        sim = self.simulation
+        sim.group_mean_force("top", reset=True)
+        sim.run(n_steps)
+        force = sim.group_mean_force("top", reset=True)
+        return {"normal_stress": force[1] / self.area, "shear_stress": abs(force[0]) / self.area}
+
+    def steady_series(self, stress: dict) -> dict:
+        """Besides the gap: the plate's shear stress and the bed's mean x velocity (V/2 for a
+        linear profile; it catches a velocity profile still diffusing into the bulk)."""
+        sim = self.simulation
+        return {"shear_stress": stress["shear_stress"],
+                "bed_velocity": float(sim.v[~sim.frozen, 0].mean())}
+
+    def snapshot_frame(self, frame):
+        """The frame with the plates' flow-facing layer heights (core.Frame convention)."""
+        walls = dict(frame.walls)
+        walls["bottom_y"] = self.bottom_face_y(frame)
+        walls["top_y"] = self.top_face_y(frame)
+        return replace(frame, walls=walls)
 
     def snapshot_attrs(self, cfg: RunConfig) -> dict:
         return {"D43": self.D43, "rho_s": self.rho_s, "geometry": cfg.cell.kind,

@@ -1,8 +1,10 @@
 """``granmix demo``: a small real monodisperse sweep to a fitted mu(I) and figures.
 
-About 1000 grains of 5 mm (rho 1050, mu_p 0.53, e 0.6) in an 8 x 8 D43 plane-shear cell with a
-12 D43 bed at P = 2 kPa, five inertial numbers from 0.01 to 0.5, then coarse graining, the mu(I)
-and phi(I) fits with 95 % intervals, the figures, and a one-screen comparison with the paper.
+About 1100 grains of 5 mm (rho 1050, mu_p 0.53, e 0.6) in a 10 x 10 x 10 D43 Lees-Edwards box
+at constant pressure P = 2 kPa (the wall-free bulk cell: it sets I exactly and needs no plates),
+five inertial numbers from 0.02 to 0.5, then coarse graining, the mu(I) and phi(I) fits with 95 %
+intervals, the figures, and a one-screen comparison with the paper. The plane-shear cell with
+rough plates is one config key away (``cell.kind = "plane_shear"``).
 """
 
 from __future__ import annotations
@@ -18,16 +20,16 @@ from granmix.campaign.sweep import run_sweep
 from granmix.config.sweep import SweepConfig
 from granmix.rheology.model import MONODISPERSE
 
-DEMO_INERTIAL_NUMBERS = [0.01, 0.03, 0.08, 0.2, 0.5]
+DEMO_INERTIAL_NUMBERS = [0.02, 0.05, 0.1, 0.2, 0.5]
 
 DEMO_SWEEP = {
     "sweep": {"inertial_numbers": DEMO_INERTIAL_NUMBERS, "label": "demo mono 5 mm"},
     "seed": 7,
     "mixture": {"phase": [{"diameter_mm": 5.0, "density": 1050.0, "friction": 0.53,
                            "restitution": 0.6, "fraction": 1.0}]},
-    "cell": {"length_x": 8.0, "length_z": 8.0, "bed_height": 12.0},
+    "cell": {"kind": "lees_edwards", "length_x": 10.0, "length_z": 10.0, "bed_height": 10.0},
     "state": {"pressure": 2000.0},
-    "protocol": {"compaction_time": 60.0, "ramp_strain": 0.2, "steady_window_strain": 1.0,
+    "protocol": {"compaction_time": 30.0, "ramp_strain": 0.2, "steady_window_strain": 1.0,
                  "steady_rel_tol": 0.05, "max_transient_strain": 3.0},
     "sampling": {"interval_strain": 0.05, "window_strain": 2.0},
 }
@@ -65,8 +67,8 @@ def run_demo(out, *, workers: int | None = None, console: Console | None = None)
     console = console or Console()
     out = Path(out)
     t0 = time.monotonic()
-    console.print(f"granmix demo: {len(DEMO_INERTIAL_NUMBERS)} DEM runs of ~1000 grains "
-                  f"(I = {', '.join(map(str, DEMO_INERTIAL_NUMBERS))}) into {out}")
+    console.print(f"granmix demo: {len(DEMO_INERTIAL_NUMBERS)} Lees-Edwards DEM runs of ~1100 "
+                  f"grains (I = {', '.join(map(str, DEMO_INERTIAL_NUMBERS))}) into {out}")
     table = run_sweep(demo_sweep(), out, workers=workers)
     fit = fit_rheology(table)
     atomic_write_json(out / "fit.json", fit)

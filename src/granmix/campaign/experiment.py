@@ -13,7 +13,7 @@ Protocol (SPEC.md section 4; every number is a config field):
    state), whatever c: over a window, <F_y> / (P A) - 1 = <v_y> / v_c.
 3. **Ramp** the plate's x velocity linearly from 0 to V over ``ramp_strain``.
 4. **Transient**: shear in chunks of a tenth of ``steady_window_strain``, recording the chunk
-   mean of the plate's shear force and the plate gap; steady once
+   mean of the plate's shear force, the plate gap and the bed's mean x velocity; steady once
    :func:`granmix.rheology.steady_state.steady_start` passes on the last 10 chunks (or after
    ``max_transient_strain``: then run.json says ``"steady": false``).
 5. **Sample** a snapshot every interval (strain or time) over the window (strain or time).
@@ -28,13 +28,13 @@ import json
 import math
 import platform
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from granmix import __version__
-from granmix.campaign.cell import Cell, build_cell
+from granmix.campaign.bulk_cell import build_bulk_cell
+from granmix.campaign.cell import build_cell
 from granmix.campaign.progress import RunProgress
 from granmix.config.run import RunConfig, inertial_time
 from granmix.core.errors import GranmixError, InputError
@@ -52,26 +52,29 @@ def _versions() -> dict:
             "python": platform.python_version()}
 
 
-def _plate_frame(cell: Cell, frame):
-    """Frame with the plates' flow-facing layer heights (core.Frame convention)."""
-    walls = dict(frame.walls)
-    walls["bottom_y"] = cell.bottom_face_y(frame)
-    walls["top_y"] = cell.top_face_y(frame)
-    return replace(frame, walls=walls)
-
-
 class ShearRun:
-    """The protocol's state machine around one engine Simulation (see the module docstring)."""
+    """The protocol's state machine around one cell (see the module docstring).
 
-    def __init__(self, cfg: RunConfig, cell: Cell, progress: RunProgress):
-        self.cfg, self.cell, self.sim, self.progress = cfg, cell, cell.simulation, progress
-        self.area = cell.area
+    A cell (plane-shear :class:`~granmix.campaign.cell.Cell` or Lees-Edwards
+    :class:`~granmix.campaign.bulk_cell.BulkCell`) provides ``simulation``, ``gap()`` (plate gap or
+    box height [m]), ``set_drive(V)`` (velocity difference across the gap [m/s]),
+    ``run_chunk(n)`` -> ``{"normal_stress", "shear_stress"}`` chunk means [Pa],
+    ``steady_series()`` (what must stop drifting besides the gap), ``start_shear()`` and
+    ``snapshot_frame(frame)``.
+    """
+
+    def __init__(self, cfg: RunConfig, cell, progress: RunProgress):
+        self.cfg, self.cell, self.progress = cfg, cell, progress
         self.P = cfg.state.pressure
         self.t_p = inertial_time(cell.D43, cell.rho_s, self.P)
         self.V = 0.0
         self.gap = cell.gap()
-        self.history: list[tuple[float, float, float]] = []  # (strain, shear force, gap)
+        self.history: list[dict] = []
         self.strain = 0.0
+
+    @property
+    def sim(self):
+        return self.cell.simulation
 
     # ------------------------------------------------------------------ helpers
     def steps_for_time(self, t: float) -> int:
@@ -86,15 +89,14 @@ class ShearRun:
             raise InputError("top_speed", self.V, "> 0 m/s for a strain-based interval")
         return self.steps_for_time(strain / rate)
 
-    def _chunk(self, n_steps: int, phase: str) -> np.ndarray:
-        """Run n_steps; return the mean force on the top plate over them [N]."""
-        self.sim.group_mean_force("top", reset=True)
-        self.sim.run(n_steps)
-        force = self.sim.group_mean_force("top", reset=True)
+    def _chunk(self, n_steps: int, phase: str) -> dict:
+        """Run n_steps; return the chunk-mean stresses on the cell's boundary [Pa]."""
+        stress = self.cell.run_chunk(n_steps)
         self.gap = self.cell.gap()
         self.strain += self.shear_rate() * n_steps * self.sim.dt
-        self.progress.update(phase, self.strain, force[1] / self.area / self.P - 1.0, self.sim)
-        return force
+        self.progress.update(phase, self.strain, stress["normal_stress"] / self.P - 1.0,
+                             self.sim)
+        return stress
 
     # ------------------------------------------------------------------ phases
     def compact(self) -> None:
@@ -104,6 +106,7 @@ class ShearRun:
             self._chunk(max(1, total // n_chunks), "compaction")
 
     def drive_speed(self) -> float:
+        """V [m/s]: given, or from the target I = V/H D43 / sqrt(P/rho_s) with H the gap."""
         s = self.cfg.state
         if s.top_speed is not None:
             return s.top_speed
@@ -115,7 +118,7 @@ class ShearRun:
         ramp = self.cfg.protocol.ramp_strain
         for k in range(1, n + 1):
             self.V = V * k / n
-            self.sim.set_group_velocity("top", vx=self.V)
+            self.cell.set_drive(self.V)
             if ramp > 0:
                 self._chunk(self.steps_for_strain(ramp / n), "ramp")
 
@@ -125,17 +128,18 @@ class ShearRun:
         chunk = p.steady_window_strain / STEADY_CHUNKS
         start = self.strain
         while self.strain - start < p.max_transient_strain:
-            force = self._chunk(self.steps_for_strain(chunk), "transient")
-            self.history.append((self.strain, abs(force[0]), self.gap))
+            stress = self._chunk(self.steps_for_strain(chunk), "transient")
+            self.history.append({"gap": self.gap, **self.cell.steady_series(stress)})
             if len(self.history) >= STEADY_CHUNKS:
-                h = np.array(self.history[-STEADY_CHUNKS:])
-                # The gap must settle ten times tighter than the force: the pressure error of
+                last = self.history[-STEADY_CHUNKS:]
+                series = {k: np.array([h[k] for h in last]) for k in last[0]}
+                gap = series.pop("gap")
+                # The gap must settle ten times tighter than the rest: the pressure error of
                 # the sampling window is <v_y> / v_c, i.e. the gap's drift (see cell.servo).
-                force_ok = steady_start({"shear_force": h[:, 1]}, STEADY_CHUNKS,
-                                        p.steady_rel_tol) is not None
-                gap_ok = steady_start({"gap": h[:, 2]}, STEADY_CHUNKS,
+                rest_ok = steady_start(series, STEADY_CHUNKS, p.steady_rel_tol) is not None
+                gap_ok = steady_start({"gap": gap}, STEADY_CHUNKS,
                                       p.steady_rel_tol / 10) is not None
-                if force_ok and gap_ok:
+                if rest_ok and gap_ok:
                     return True, self.strain
         return False, self.strain
 
@@ -148,16 +152,17 @@ class ShearRun:
         window_steps = (self.steps_for_strain(s.window_strain) if s.window_strain is not None
                         else self.steps_for_time(s.window_time))
         n_snap = max(2, int(round(window_steps / every)))
-        forces = []
-        writer.write(_plate_frame(self.cell, self.sim.frame()))
+        stresses = []
+        writer.write(self.cell.snapshot_frame(self.sim.frame()))
         for _ in range(n_snap - 1):
-            forces.append(self._chunk(every, "sampling"))
-            writer.write(_plate_frame(self.cell, self.sim.frame()))
-        f = np.mean(forces, axis=0)
-        normal_stress = f[1] / self.area
-        return {"n_snapshots": n_snap, "plate_normal_stress": normal_stress,
-                "pressure_error": abs(normal_stress - self.P) / self.P,
-                "plate_friction": abs(f[0]) / abs(f[1]) if f[1] != 0 else math.nan,
+            stresses.append(self._chunk(every, "sampling"))
+            writer.write(self.cell.snapshot_frame(self.sim.frame()))
+        normal = float(np.mean([x["normal_stress"] for x in stresses]))
+        shear = float(np.mean([x["shear_stress"] for x in stresses]))
+        return {"n_snapshots": n_snap, "plate_normal_stress": normal,
+                "pressure_error": abs(normal - self.P) / self.P,
+                # Shear stress / normal stress on the top plate (None without plates).
+                "plate_friction": shear / normal if math.isfinite(shear) and normal else None,
                 "sampling_strain": (n_snap - 1) * every * self.sim.dt * self.shear_rate()}
 
 
@@ -181,7 +186,8 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
     if resume:
         raise InputError("--resume", True, "not available yet: checkpoints are issue 8")
     wall0 = time.monotonic()
-    cell = build_cell(cfg, threads=threads)
+    cell = (build_bulk_cell(cfg, threads=threads) if cfg.cell.kind == "lees_edwards"
+            else build_cell(cfg, threads=threads))
     progress = RunProgress(quiet=quiet)
     run = ShearRun(cfg, cell, progress)
     snapshots = out / "snapshots.h5"
@@ -190,7 +196,7 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
     (out / "run.json").unlink(missing_ok=True)
     with progress:
         run.compact()
-        run.sim = cell.start_shear()
+        cell.start_shear()
         V = run.drive_speed()
         run.ramp(V)
         steady, steady_strain = run.transient()
@@ -220,6 +226,7 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
         "t_c": run.sim.t_c,
         "n_particles": cell.n_free,
         "n_wall_particles": cell.n_frozen,
+        "geometry": cfg.cell.kind,
         "mean_contact_number": run.sim.mean_contact_number(),
         "particle_steps_per_second": speed,
         **sampled,

@@ -33,8 +33,12 @@ def cg(
 
     _, summary = coarse_grain_run(run_dir, cutoff=cutoff, n_bins=n_bins)
     for k in ("mu", "phi", "I", "Theta", "P"):
-        v = summary.get(k, {})
-        typer.echo(f"{k:>6} = {v.get('value'):.5g} +- {v.get('stderr'):.2g}")
+        v = summary.get(k) or {}
+        value, err = v.get("value"), v.get("stderr")
+        shown = "n/a" if value is None else f"{value:.5g}"
+        if value is not None and err is not None:
+            shown += f" +- {err:.2g}"
+        typer.echo(f"{k:>6} = {shown}")
 
 
 @app.command()

@@ -30,7 +30,8 @@ class CellConfig(_Section):
     length_z: float = Field(10.0, ge=3.0, le=1000.0, description="Lz [D43]")
     bed_height: float = Field(20.0, ge=4.0, le=5000.0,
                               description="distance between the plates' grain layers [D43]")
-    plate_layers: Literal[1, 2] = Field(1, description="frozen grain layers per plate")
+    plate_layers: Literal[1, 2] = Field(2, description="frozen grain layers per plate (2: no "
+                                        "holes a grain can fall through, paper)")
     plate_grains: Literal["mixture", "d_max"] = "mixture"
     gravity: Literal["none", "vertical", "slope"] = "none"
     g: float = Field(9.81, ge=0.0, le=1000.0, description="gravitational acceleration [m/s^2]")

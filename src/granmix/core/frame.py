@@ -173,7 +173,8 @@ class Frame:
     - ``"bottom_y"``, ``"top_y"``: mean centre height of the particles of the plate layer that
       faces the flow [m] (the reference for the wall exclusion zone of coarse graining);
     - ``"bottom_force"``, ``"top_force"``: (3,) total contact force exerted on the plate by the
-      flowing grains [N] (so the confining pressure is ``-top_force[1] / (Lx Lz)``);
+      flowing grains [N] (grains below push the top plate up: the confining pressure is
+      ``+top_force[1] / (Lx Lz)``);
     - ``"top_velocity"``: (3,) velocity of the rigid top plate [m/s].
 
     Planar (flat) walls may add ``"<name>_position"`` and ``"<name>_force"``.

@@ -18,7 +18,6 @@ from granmix.figures.style import (
     log_span,
     new_figure,
     panel_title,
-    plain_log_ticks,
 )
 from granmix.rheology.model import MODIFIED_CUBIC, SCALING_EXPONENT
 from granmix.rheology.scaling_fits import (
@@ -86,7 +85,6 @@ def plot_scaling(series: list[Series], fits: Mapping[str, Mapping], *, law: str,
                          zorder=5)
     ax.set_xscale("log")
     ax.set_yscale("log")
-    plain_log_ticks(ax.yaxis)
     ax.set_xlabel(LABEL_I)
     ax.set_ylabel(f"{scaling_symbol(law, p)} [-]")
     panel_title(ax, "", f"{TITLES[law]}: {scaling_symbol(law, p, f_of_I=True)}")

@@ -151,7 +151,14 @@ def log_span(values: Iterable[np.ndarray], pad_decades: float = 0.1, n: int = 20
 
 
 def save(fig: Figure, out_dir: Path, name: str, formats=FORMATS) -> list[Path]:
-    """Write ``out_dir/name.<fmt>`` for each format; return the paths."""
+    """Write ``out_dir/name.<fmt>`` for each format; return the paths.
+
+    Every log axis gets plain tick labels here, once its limits are final."""
+    for ax in fig.axes:
+        if ax.get_xscale() == "log":
+            plain_log_ticks(ax.xaxis)
+        if ax.get_yscale() == "log":
+            plain_log_ticks(ax.yaxis)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -165,13 +172,13 @@ def save(fig: Figure, out_dir: Path, name: str, formats=FORMATS) -> list[Path]:
 
 
 def plain_log_ticks(axis) -> None:
-    """Label a log axis with plain numbers (0.2, 0.5, 1) instead of 2 x 10^-1; minor ticks
-    at 2 and 5 are labelled too when the axis spans less than two decades."""
+    """Label a log axis with plain numbers (0.2, 0.5, 1) instead of 2 x 10^-1, at 1, 2 and 5
+    of each decade when the axis spans less than two decades."""
     lo, hi = axis.get_view_interval()
     plain = ticker.FuncFormatter(lambda v, _: f"{v:g}")
-    axis.set_major_formatter(plain)
+    # Labelled ticks are all major (1, 2, 5 per decade on a short axis), minor ticks never carry
+    # labels: matplotlib's own minor log labels would overlap the plain ones.
     if lo > 0 and np.log10(hi / lo) < 2.0:
-        axis.set_minor_locator(ticker.LogLocator(subs=(2.0, 5.0)))
-        axis.set_minor_formatter(plain)
-    else:
-        axis.set_minor_formatter(ticker.NullFormatter())
+        axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(plain)
+    axis.set_minor_formatter(ticker.NullFormatter())

@@ -1,0 +1,109 @@
+"""The Lees-Edwards bulk cell at constant pressure (SPEC.md section 4, the wall-free
+alternative): homogeneous simple shear of a fully periodic box whose height a
+:class:`granmix.engine.BoxServo` rescales affinely to hold sigma_yy = P.
+
+It measures bulk rheology without wall layers and with fewer grains. The "gap" of the protocol
+is the box height Ly, the drive V the velocity jump across it (gammadot = V / Ly), so the target
+inertial number gives the same V as in the wall cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from granmix.campaign.cell import _INTEGRATORS, contact_law
+from granmix.config.run import RunConfig
+from granmix.core.errors import InputError
+from granmix.engine import Boundary, BoxServo, Simulation, State
+from granmix.materials import Mixture
+from granmix.setup import LeesEdwardsCell
+
+SERVO_SAMPLES_PER_CHUNK = 50  # sigma_yy read this many times per chunk for its chunk mean
+
+
+@dataclass
+class BulkCell:
+    """The built Lees-Edwards system and what the protocol needs of it."""
+
+    simulation: Simulation
+    mixture: Mixture
+    cfg: RunConfig
+
+    area: float = 0.0  # no plates
+    n_frozen: int = 0
+
+    @property
+    def D43(self) -> float:
+        return self.mixture.D43
+
+    @property
+    def rho_s(self) -> float:
+        return self.mixture.rho_s
+
+    @property
+    def n_free(self) -> int:
+        return len(self.simulation.radius)
+
+    def gap(self) -> float:
+        """Box height Ly [m]."""
+        return float(self.simulation.boundary.lengths[1])
+
+    def set_drive(self, V: float) -> None:
+        """Velocity jump V across the box height: gammadot = V / Ly [1/s]."""
+        self.simulation.boundary.shear_rate = V / self.gap()
+
+    def start_shear(self) -> None:
+        """Nothing to rebuild: the box servo runs through compaction and shear."""
+
+    def run_chunk(self, n_steps: int) -> dict:
+        """Run; the chunk mean of the servo's measured sigma_yy [Pa] (no plate: shear NaN)."""
+        samples = []
+        every = max(1, n_steps // SERVO_SAMPLES_PER_CHUNK)
+        self.simulation.run(n_steps, callback=lambda s: samples.append(s.sigma_yy), every=every)
+        return {"normal_stress": float(np.mean(samples)), "shear_stress": float("nan")}
+
+    def steady_series(self, stress: dict) -> dict:
+        """Besides the box height: the grains' velocity fluctuation about the affine profile."""
+        sim = self.simulation
+        y = sim.x[:, 1] - sim.boundary.lo[1] - 0.5 * self.gap()
+        dvx = sim.v[:, 0] - sim.boundary.shear_rate * y
+        return {"fluctuation": float(np.mean(dvx**2 + sim.v[:, 1] ** 2 + sim.v[:, 2] ** 2))}
+
+    def snapshot_frame(self, frame):
+        return frame
+
+    def snapshot_attrs(self, cfg: RunConfig) -> dict:
+        return {"D43": self.D43, "rho_s": self.rho_s, "geometry": "lees_edwards",
+                "gravity": [0.0, 0.0, 0.0], "config": cfg.resolved(),
+                "pressure": cfg.state.pressure, "k_n": self.simulation.law.k_n}
+
+
+def build_bulk_cell(cfg: RunConfig, *, threads: int | None = None) -> BulkCell:
+    """A loose periodic box of the mixture under the constant-pressure Lees-Edwards servo.
+
+    The box is ``length_x x bed_height x length_z`` D43 once compacted (``bed_height`` is its
+    expected height Ly).
+    """
+    if cfg.state.top_speed is not None:
+        raise InputError("state.top_speed", cfg.state.top_speed,
+                         "not used by a Lees-Edwards cell: give state.inertial_number")
+    mixture = cfg.mixture.to_mixture()
+    c = cfg.cell
+    D = mixture.D43
+    initial = LeesEdwardsCell(mixture, Lx=c.length_x * D, Ly=c.bed_height * D,
+                              Lz=c.length_z * D, phi_loose=c.initial_solid_fraction,
+                              seed=cfg.seed).build()
+    state = State.from_arrays(initial.position, initial.radius, mass=initial.mass,
+                              phase=initial.phase, ids=initial.id)
+    boundary = Boundary(initial.box.lo, initial.box.hi, y="lees_edwards")
+    e = cfg.engine
+    kwargs = dict(integrator=_INTEGRATORS[e.integrator], threads=threads,
+                  max_overlap_fraction=e.max_overlap_fraction, skin=e.skin * mixture.d_min,
+                  box_servo=BoxServo(pressure=cfg.state.pressure))
+    law = contact_law(cfg, mixture)
+    sim = Simulation(state, boundary, law, **kwargs)
+    if e.dt_factor != 50.0:
+        sim = Simulation(state, boundary, law, dt=sim.t_c / e.dt_factor, **kwargs)
+    return BulkCell(sim, mixture, cfg)
