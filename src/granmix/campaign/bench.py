@@ -337,6 +337,7 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
     lo, hi = sim.boundary.lo, sim.boundary.hi
     out = {
         "engine": "granmix", "n": n, "threads": threads, "integrator": integrator,
+        "threading_layer": _threading_layer(),
         "skin_m": sim.skin, "steps": steps, "repeats": repeats, "wall_s": walls,
         "setup_s": setup_s, "rate": n * steps / min(walls),
         "rate_median": n * steps / float(np.median(walls)),
@@ -361,6 +362,15 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
     out["transient_bytes_per_particle"] = tracemalloc.get_traced_memory()[1] / n
     tracemalloc.stop()
     return out
+
+
+def _threading_layer() -> str:
+    import numba
+
+    try:
+        return numba.threading_layer()
+    except ValueError:  # no parallel region has run
+        return str(numba.config.THREADING_LAYER)
 
 
 # --------------------------------------------------------------------------- the benchmark
@@ -427,8 +437,10 @@ def machine_info() -> dict:
     load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
     return {"cpu": model, "cores": os.cpu_count(), "loadavg": list(load),
             "python": platform.python_version(), "numpy": np.__version__,
-            "numba": numba.__version__, "numba_threading_layer":
-            numba.config.THREADING_LAYER, "platform": platform.platform()}
+            "numba": numba.__version__, "platform": platform.platform(),
+            "env": {k: os.environ[k] for k in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT",
+                                               "NUMBA_NUM_THREADS", "OMP_NUM_THREADS")
+                    if k in os.environ}}
 
 
 def run_bench(cases: tuple[str, ...] = ("4000",), threads: tuple[int, ...] = (1, 2), *,
