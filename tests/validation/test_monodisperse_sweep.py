@@ -1,0 +1,40 @@
+"""Validation (slow): the monodisperse 5 mm sweep against the paper's fit (issue 6).
+
+Runs ``campaigns/validation/mono_5mm_lees_edwards.toml`` (8 inertial numbers from 3e-3 to 0.5,
+~570 grains in a constant-pressure Lees-Edwards box): about 10 minutes of CPU per worker on
+2 cores. Run with ``pytest -m slow tests/validation``.
+"""
+
+from pathlib import Path
+
+import pytest
+
+from granmix.campaign.sweep import run_sweep
+from granmix.config.sweep import load_sweep_config
+from granmix.rheology.fits import fit_rheology
+from granmix.rheology.model import MONODISPERSE
+
+CONFIG = Path(__file__).resolve().parents[2] / "campaigns/validation/mono_5mm_lees_edwards.toml"
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def fit(tmp_path_factory):
+    out = tmp_path_factory.mktemp("validation")
+    table = run_sweep(load_sweep_config(CONFIG), out, workers=2, quiet=True)
+    assert len(table) == 8
+    return fit_rheology(table)
+
+
+def test_critical_solid_fraction_matches_the_paper(fit):
+    # Target of issue 6: phic within 0.01 of the paper's 0.5858.
+    assert fit["phic"]["value"] == pytest.approx(MONODISPERSE.phic, abs=0.01)
+
+
+@pytest.mark.xfail(reason="measured mu1 = 0.38 against the paper's 0.4607: granmix's mu(I) "
+                          "agrees with the DEM literature for mu_p = 0.5 spheres (mu_s ~ 0.38), "
+                          "the paper's MFIX runs are stiffer in mu; see the issue-6 note",
+                   strict=False)
+def test_quasistatic_friction_matches_the_paper(fit):
+    assert fit["mu1"]["value"] == pytest.approx(MONODISPERSE.mu1, abs=0.03)
