@@ -57,6 +57,16 @@ class BulkCell:
     def start_shear(self) -> None:
         """Nothing to rebuild: the box servo runs through compaction and shear."""
 
+    def restore_simulation(self, data: dict, phase: str, threads: int) -> Simulation:
+        """Continue from ``Simulation.export_state()`` output (a checkpoint; the box servo's
+        state is in its boundary parameters); bit-identical for the same ``threads``."""
+        sim = self.simulation
+        self.simulation = Simulation.from_state(
+            data, sim.boundary, sim.law, threads=threads,
+            max_overlap_fraction=self.cfg.engine.max_overlap_fraction,
+            box_servo=BoxServo(pressure=self.cfg.state.pressure))
+        return self.simulation
+
     def run_chunk(self, n_steps: int) -> dict:
         """Run; the chunk mean of the servo's measured sigma_yy [Pa] (no plate: shear NaN)."""
         samples = []

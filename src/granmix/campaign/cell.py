@@ -122,6 +122,16 @@ class Cell:
         self.simulation.time = t
         return self.simulation
 
+    def restore_simulation(self, data: dict, phase: str, threads: int) -> Simulation:
+        """Continue from ``Simulation.export_state()`` output (a checkpoint) with the servo of
+        protocol ``phase``; bit-identical to the exported run for the same ``threads``."""
+        sim = self.simulation
+        groups = [RigidGroup("bottom"), RigidGroup("top", servo=self.servo(phase))]
+        self.simulation = Simulation.from_state(
+            data, sim.boundary, sim.law, gravity=self.gravity, threads=threads, groups=groups,
+            max_overlap_fraction=self.cfg.engine.max_overlap_fraction)
+        return self.simulation
+
     @property
     def D43(self) -> float:
         return self.mixture.D43

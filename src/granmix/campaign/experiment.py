@@ -27,7 +27,10 @@ from __future__ import annotations
 import json
 import math
 import platform
+import shutil
+import signal
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +38,18 @@ import numpy as np
 from granmix import __version__
 from granmix.campaign.bulk_cell import build_bulk_cell
 from granmix.campaign.cell import build_cell
+from granmix.campaign.checkpoint import (
+    FOLDER as CHECKPOINTS,
+)
+from granmix.campaign.checkpoint import (
+    CheckpointSchedule,
+    RunInterrupted,
+    StopSignals,
+    checkpoint_paths,
+    newest_valid_checkpoint,
+    truncate_snapshots,
+    write_checkpoint,
+)
 from granmix.campaign.progress import RunProgress
 from granmix.config.run import RunConfig, inertial_time
 from granmix.core.errors import GranmixError, InputError
@@ -43,6 +58,7 @@ from granmix.snapshots import SnapshotWriter
 from granmix.snapshots.atomic import atomic_write_json, ensure_writable_dir
 
 STEADY_CHUNKS = 10  # chunks per steady window (the criterion's sample count)
+SNAPSHOTS = "snapshots.h5"
 
 
 def _versions() -> dict:
@@ -52,6 +68,15 @@ def _versions() -> dict:
             "python": platform.python_version()}
 
 
+#: What the protocol must carry across a restart besides the engine state (all JSON-able).
+PROGRESS_FIELDS = ("phase", "chunk", "V", "V_target", "gap", "strain", "history",
+                   "transient_start", "steady", "steady_strain", "steady_time", "every",
+                   "n_snap", "n_written", "stresses", "sampling_steps", "sampling_wall",
+                   "wall_time", "restarts")
+COMPACTION_CHUNKS = 20
+RAMP_CHUNKS = 10
+
+
 class ShearRun:
     """The protocol's state machine around one cell (see the module docstring).
 
@@ -59,22 +84,46 @@ class ShearRun:
     :class:`~granmix.campaign.bulk_cell.BulkCell`) provides ``simulation``, ``gap()`` (plate gap or
     box height [m]), ``set_drive(V)`` (velocity difference across the gap [m/s]),
     ``run_chunk(n)`` -> ``{"normal_stress", "shear_stress"}`` chunk means [Pa],
-    ``steady_series()`` (what must stop drifting besides the gap), ``start_shear()`` and
-    ``snapshot_frame(frame)``.
+    ``steady_series()`` (what must stop drifting besides the gap), ``start_shear()``,
+    ``restore_simulation(data, phase, threads)`` and ``snapshot_frame(frame)``.
+
+    The protocol advances by :meth:`step`, one chunk (or one phase change) at a time; between
+    two steps its whole progress is :meth:`progress_state` plus the engine's exported state,
+    which is what a checkpoint stores. A checkpoint only reads, so a run that writes them
+    follows the same trajectory as one that does not.
     """
 
     def __init__(self, cfg: RunConfig, cell, progress: RunProgress):
         self.cfg, self.cell, self.progress = cfg, cell, progress
         self.P = cfg.state.pressure
         self.t_p = inertial_time(cell.D43, cell.rho_s, self.P)
-        self.V = 0.0
+        self.phase, self.chunk = "compaction", 0
+        self.V = self.V_target = 0.0
         self.gap = cell.gap()
         self.history: list[dict] = []
-        self.strain = 0.0
+        self.strain = self.transient_start = 0.0
+        self.steady, self.steady_strain, self.steady_time = False, 0.0, 0.0
+        self.every = self.n_snap = self.n_written = 0
+        self.stresses: list[dict] = []
+        self.sampling_steps, self.sampling_wall, self.wall_time = 0, 0.0, 0.0
+        self.restarts = 0
+        self.writer: SnapshotWriter | None = None
 
     @property
     def sim(self):
         return self.cell.simulation
+
+    @property
+    def servo_phase(self) -> str:
+        """Which servo the cell's top plate has now ('compaction' until start_shear)."""
+        return "compaction" if self.phase == "compaction" else "shear"
+
+    def progress_state(self) -> dict:
+        return {k: getattr(self, k) for k in PROGRESS_FIELDS}
+
+    def load_progress(self, state: dict) -> None:
+        for k in PROGRESS_FIELDS:
+            setattr(self, k, state[k])
 
     # ------------------------------------------------------------------ helpers
     def steps_for_time(self, t: float) -> int:
@@ -98,13 +147,6 @@ class ShearRun:
                              self.sim)
         return stress
 
-    # ------------------------------------------------------------------ phases
-    def compact(self) -> None:
-        total = self.steps_for_time(self.cfg.protocol.compaction_time * self.t_p)
-        n_chunks = 20
-        for _ in range(n_chunks):
-            self._chunk(max(1, total // n_chunks), "compaction")
-
     def drive_speed(self) -> float:
         """V [m/s]: given, or from the target I = V/H D43 / sqrt(P/rho_s) with H the gap."""
         s = self.cfg.state
@@ -112,61 +154,96 @@ class ShearRun:
             return s.top_speed
         return s.inertial_number * self.gap * math.sqrt(self.P / self.cell.rho_s) / self.cell.D43
 
-    def ramp(self, V: float) -> None:
-        self.strain = 0.0
-        n = 10
+    # ------------------------------------------------------------------ phases
+    def step(self, open_writer) -> None:
+        """Advance the protocol by one chunk or one phase change; ``open_writer(mode)`` gives
+        the snapshot writer when sampling starts."""
+        getattr(self, f"_step_{self.phase}")(open_writer)
+
+    def _step_compaction(self, _):
+        if self.chunk < COMPACTION_CHUNKS:
+            total = self.steps_for_time(self.cfg.protocol.compaction_time * self.t_p)
+            self._chunk(max(1, total // COMPACTION_CHUNKS), "compaction")
+            self.chunk += 1
+            return
+        self.cell.start_shear()
+        self.V_target = self.drive_speed()
+        self.phase, self.chunk, self.strain = "ramp", 0, 0.0
+
+    def _step_ramp(self, _):
+        """Ramp V linearly from 0 over ``ramp_strain`` in RAMP_CHUNKS steps."""
         ramp = self.cfg.protocol.ramp_strain
-        for k in range(1, n + 1):
-            self.V = V * k / n
-            self.cell.set_drive(self.V)
-            if ramp > 0:
-                self._chunk(self.steps_for_strain(ramp / n), "ramp")
+        self.chunk += 1
+        self.V = self.V_target * self.chunk / RAMP_CHUNKS
+        self.cell.set_drive(self.V)
+        if ramp > 0:
+            self._chunk(self.steps_for_strain(ramp / RAMP_CHUNKS), "ramp")
+        if self.chunk == RAMP_CHUNKS:
+            self.phase, self.transient_start = "transient", self.strain
 
-    def transient(self) -> tuple[bool, float]:
-        """Shear until steady; returns (steady, strain at the steady start)."""
+    def _step_transient(self, _):
+        """Shear one chunk; steady once the last STEADY_CHUNKS chunks pass the criterion."""
         p = self.cfg.protocol
-        chunk = p.steady_window_strain / STEADY_CHUNKS
-        start = self.strain
-        while self.strain - start < p.max_transient_strain:
-            stress = self._chunk(self.steps_for_strain(chunk), "transient")
-            self.history.append({"gap": self.gap, **self.cell.steady_series(stress)})
-            if len(self.history) >= STEADY_CHUNKS:
-                last = self.history[-STEADY_CHUNKS:]
-                series = {k: np.array([h[k] for h in last]) for k in last[0]}
-                gap = series.pop("gap")
-                # The gap must settle ten times tighter than the rest: the pressure error of
-                # the sampling window is <v_y> / v_c, i.e. the gap's drift (see cell.servo).
-                rest_ok = steady_start(series, STEADY_CHUNKS, p.steady_rel_tol) is not None
-                gap_ok = steady_start({"gap": gap}, STEADY_CHUNKS,
-                                      p.steady_rel_tol / 10) is not None
-                if rest_ok and gap_ok:
-                    return True, self.strain
-        return False, self.strain
+        if self.strain - self.transient_start >= p.max_transient_strain:
+            self.phase, self.steady, self.steady_strain = "sampling_start", False, self.strain
+            return
+        stress = self._chunk(self.steps_for_strain(p.steady_window_strain / STEADY_CHUNKS),
+                             "transient")
+        self.history.append({"gap": self.gap, **self.cell.steady_series(stress)})
+        if len(self.history) >= STEADY_CHUNKS:
+            last = self.history[-STEADY_CHUNKS:]
+            series = {k: np.array([h[k] for h in last]) for k in last[0]}
+            gap = series.pop("gap")
+            # The gap must settle ten times tighter than the rest: the pressure error of
+            # the sampling window is <v_y> / v_c, i.e. the gap's drift (see cell.servo).
+            rest_ok = steady_start(series, STEADY_CHUNKS, p.steady_rel_tol) is not None
+            gap_ok = steady_start({"gap": gap}, STEADY_CHUNKS,
+                                  p.steady_rel_tol / 10) is not None
+            if rest_ok and gap_ok:
+                self.phase, self.steady, self.steady_strain = "sampling_start", True, self.strain
 
-    def sample(self, writer: SnapshotWriter) -> dict:
+    def _step_sampling_start(self, open_writer):
         s = self.cfg.sampling
-        if s.interval_strain is not None:
-            every = self.steps_for_strain(s.interval_strain)
-        else:
-            every = self.steps_for_time(s.interval_time)
+        self.steady_time = self.sim.time
+        self.every = (self.steps_for_strain(s.interval_strain) if s.interval_strain is not None
+                      else self.steps_for_time(s.interval_time))
         window_steps = (self.steps_for_strain(s.window_strain) if s.window_strain is not None
                         else self.steps_for_time(s.window_time))
-        n_snap = max(2, int(round(window_steps / every)))
-        stresses = []
-        writer.write(self.cell.snapshot_frame(self.sim.frame()))
-        for _ in range(n_snap - 1):
-            stresses.append(self._chunk(every, "sampling"))
-            writer.write(self.cell.snapshot_frame(self.sim.frame()))
-        normal = float(np.mean([x["normal_stress"] for x in stresses]))
-        shear = float(np.mean([x["shear_stress"] for x in stresses]))
-        return {"n_snapshots": n_snap, "plate_normal_stress": normal,
+        self.n_snap = max(2, int(round(window_steps / self.every)))
+        self.writer = open_writer("w")
+        self.writer.write(self.cell.snapshot_frame(self.sim.frame()))
+        self.n_written, self.phase = 1, "sampling"
+
+    def _step_sampling(self, open_writer):
+        if self.n_written >= self.n_snap:
+            self.phase = "done"
+            return
+        if self.writer is None:  # resumed during sampling
+            self.writer = open_writer("a")
+        steps0, t0 = self.sim.step_count, time.monotonic()
+        self.stresses.append(self._chunk(self.every, "sampling"))
+        self.sampling_steps += self.sim.step_count - steps0
+        self.sampling_wall += time.monotonic() - t0
+        self.writer.write(self.cell.snapshot_frame(self.sim.frame()))
+        self.n_written += 1
+
+    def close_writer(self) -> None:
+        if self.writer is not None:
+            writer, self.writer = self.writer, None
+            writer.close()
+
+    def sampled(self) -> dict:
+        normal = float(np.mean([x["normal_stress"] for x in self.stresses]))
+        shear = float(np.mean([x["shear_stress"] for x in self.stresses]))
+        return {"n_snapshots": self.n_snap, "plate_normal_stress": normal,
                 "pressure_error": abs(normal - self.P) / self.P,
                 # Shear stress / normal stress on the top plate (None without plates).
                 "plate_friction": shear / normal if math.isfinite(shear) and normal else None,
-                "sampling_strain": (n_snap - 1) * every * self.sim.dt * self.shear_rate()}
+                "sampling_strain": (self.n_snap - 1) * self.every * self.sim.dt
+                * self.shear_rate()}
 
 
-def _check_output(out: Path, force: bool) -> None:
+def _check_output(out: Path, force: bool, resume: bool) -> None:
     run_json = out / "run.json"
     if run_json.exists() and not force:
         try:
@@ -176,46 +253,132 @@ def _check_output(out: Path, force: bool) -> None:
         if done:
             raise InputError("--out", str(out), "a folder without a complete run "
                                                 "(use --force to overwrite)")
+    if not resume and not force and checkpoint_paths(out / CHECKPOINTS):
+        raise InputError("--out", str(out), "a folder without checkpoints of an unfinished run "
+                                            "(use --resume to continue it, --force to start "
+                                            "over)")
+
+
+def _comparable(config: dict) -> dict:
+    """The resolved config without what may change on resume (checkpoint cadence, threads)."""
+    config = json.loads(json.dumps(config))
+    config.pop("checkpoint", None)
+    config.get("engine", {}).pop("threads", None)
+    return config
+
+
+class _Checkpointer:
+    """Writes the run's checkpoints (see :mod:`granmix.campaign.checkpoint`)."""
+
+    def __init__(self, cfg: RunConfig, out: Path, run: ShearRun, sequence: int = 0):
+        self.cfg, self.folder, self.run, self.sequence = cfg, out / CHECKPOINTS, run, sequence
+        c = cfg.checkpoint
+        self.schedule = CheckpointSchedule(c.every_steps, c.every_minutes, run.sim.step_count)
+        self.wall0 = time.monotonic()
+        self.wall_before = run.wall_time
+
+    def elapsed(self) -> float:
+        """Wall time of the run over all its sessions [s]."""
+        return self.wall_before + time.monotonic() - self.wall0
+
+    def write(self) -> Path:
+        run = self.run
+        run.wall_time = self.elapsed()
+        self.sequence += 1
+        path = write_checkpoint(self.folder, self.sequence, run.sim.export_state(),
+                                {"servo_phase": run.servo_phase, **run.progress_state()},
+                                self.cfg.resolved(), keep=self.cfg.checkpoint.keep)
+        self.schedule.mark(run.sim.step_count)
+        return path
+
+
+def _resume(cfg: RunConfig, out: Path, run: ShearRun, threads: int | None) -> int:
+    """Load the newest usable checkpoint into ``run``; returns its sequence number."""
+    snapshots = out / SNAPSHOTS
+    mine = _comparable(cfg.resolved())
+
+    def accept(ckpt):
+        if _comparable(ckpt.config) != mine:
+            keys = sorted(k for k in set(mine) | set(_comparable(ckpt.config))
+                          if mine.get(k) != _comparable(ckpt.config).get(k))
+            raise InputError("--resume", str(ckpt.path), f"a checkpoint of this config "
+                                                         f"(differs in {keys})")
+        truncate_snapshots(snapshots, int(ckpt.protocol["n_written"]))
+
+    ckpt = newest_valid_checkpoint(out / CHECKPOINTS, accept)
+    saved = int(ckpt.engine["threads"])
+    if threads is not None and threads != saved:
+        warnings.warn(f"resuming with {threads} threads, the checkpoint ran with {saved}: the "
+                      "continuation is not bit-identical to an uninterrupted run",
+                      RuntimeWarning, stacklevel=3)
+    protocol = dict(ckpt.protocol)
+    run.cell.restore_simulation(ckpt.engine, protocol.pop("servo_phase"), threads or saved)
+    run.load_progress(protocol)
+    run.restarts += 1
+    return ckpt.sequence
 
 
 def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None = None,
-                   force: bool = False, resume: bool = False, quiet: bool = False) -> dict:
-    """Run one experiment into ``out`` (snapshots.h5, run.json); returns run.json's content."""
+                   force: bool = False, resume: bool = False, quiet: bool = False,
+                   handle_signals: bool = True) -> dict:
+    """Run one experiment into ``out`` (snapshots.h5, run.json); returns run.json's content.
+
+    Checkpoints go to ``out/checkpoints`` (``cfg.checkpoint``); ``resume=True`` continues from
+    the newest valid one (bit-identical snapshots for the same thread count). With
+    ``handle_signals`` (main thread only), SIGINT/SIGTERM write a checkpoint at the next chunk
+    boundary, close the snapshot file and raise :class:`RunInterrupted`. The checkpoints are
+    deleted once run.json (written last, atomically) marks the run complete.
+    """
     out = ensure_writable_dir(Path(out))
-    _check_output(out, force)
-    if resume:
-        raise InputError("--resume", True, "not available yet: checkpoints are issue 8")
-    wall0 = time.monotonic()
+    _check_output(out, force, resume)
     cell = (build_bulk_cell(cfg, threads=threads) if cfg.cell.kind == "lees_edwards"
             else build_cell(cfg, threads=threads))
     progress = RunProgress(quiet=quiet)
     run = ShearRun(cfg, cell, progress)
-    snapshots = out / "snapshots.h5"
-    if snapshots.exists():
-        snapshots.unlink()
+    snapshots = out / SNAPSHOTS
     (out / "run.json").unlink(missing_ok=True)
-    with progress:
-        run.compact()
-        cell.start_shear()
-        V = run.drive_speed()
-        run.ramp(V)
-        steady, steady_strain = run.transient()
-        steady_time = run.sim.time
-        steps0, t0 = run.sim.step_count, time.monotonic()
-        with SnapshotWriter(snapshots, cell.snapshot_attrs(cfg), mode="w") as writer:
-            sampled = run.sample(writer)
-        speed = cell.n_free * (run.sim.step_count - steps0) / max(time.monotonic() - t0, 1e-9)
+    if resume:
+        sequence = _resume(cfg, out, run, threads)
+    else:
+        shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
+        snapshots.unlink(missing_ok=True)
+        sequence = 0
+    attrs = cell.snapshot_attrs(cfg)
+
+    def open_writer(mode):
+        return SnapshotWriter(snapshots, attrs if mode == "w" else None, mode=mode)
+
+    checkpointer = _Checkpointer(cfg, out, run, sequence)
+    try:
+        with StopSignals(handle_signals) as stop, progress:
+            while run.phase != "done":
+                run.step(open_writer)
+                if stop.signum is not None:
+                    path = checkpointer.write()
+                    run.close_writer()
+                    name = signal.Signals(stop.signum).name
+                    raise RunInterrupted(stop.signum, (
+                        f"{name}: stopped at step {run.sim.step_count} ({run.phase}) after "
+                        f"writing {path}; continue with: granmix run CONFIG --out {out} "
+                        f"--resume"))
+                if checkpointer.schedule.due(run.sim.step_count):
+                    checkpointer.write()
+    finally:
+        run.close_writer()
+    sampled = run.sampled()
+    speed = cell.n_free * run.sampling_steps / max(run.sampling_wall, 1e-9)
     info = {
         "complete": True,
         "label": label,
         "config": cfg.resolved(),
         "versions": _versions(),
         "seed": cfg.seed,
-        "wall_time": time.monotonic() - wall0,
-        "steady": steady,
-        "steady_time": steady_time,
-        "steady_strain": steady_strain,
-        "top_speed": V,
+        "wall_time": checkpointer.elapsed(),
+        "restarts": run.restarts,
+        "steady": run.steady,
+        "steady_time": run.steady_time,
+        "steady_strain": run.steady_strain,
+        "top_speed": run.V_target,
         "target_inertial_number": cfg.state.inertial_number,
         "pressure": run.P,
         "gap": run.gap,
@@ -234,4 +397,5 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
     if not math.isfinite(info["pressure_error"]):
         raise GranmixError("run: the top plate lost contact with the bed during sampling")
     atomic_write_json(out / "run.json", info)
+    shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)  # the run is complete: not needed
     return info

@@ -17,11 +17,16 @@ def run(
     example: str = typer.Option(None, "--example",
                                 help="Print an annotated example config (simple-shear)."),
     force: bool = typer.Option(False, "--force", help="Overwrite a complete output."),
-    resume: bool = typer.Option(False, "--resume", help="Continue from the newest checkpoint."),
+    resume: bool = typer.Option(False, "--resume",
+                                help="Continue from the newest valid checkpoint in DIR."),
     threads: int = typer.Option(None, "--threads", help="numba threads (default: all cores)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ):
-    """Run one shear-cell experiment: DIR/snapshots.h5 and DIR/run.json."""
+    """Run one shear-cell experiment: DIR/snapshots.h5 and DIR/run.json.
+
+    Checkpoints go to DIR/checkpoints ([checkpoint] in the config). SIGINT/SIGTERM write one
+    and exit with 130/143; --resume continues bit-identically.
+    """
     if example is not None:
         from granmix.config.examples import example as get_example
 
@@ -29,11 +34,18 @@ def run(
         return
     if config is None or out is None:
         raise InputError("granmix run", None, "CONFIG.toml and --out DIR (or --example NAME)")
+    from granmix.campaign.checkpoint import RunInterrupted
     from granmix.campaign.experiment import run_experiment
     from granmix.config.run import load_run_config
 
     cfg = load_run_config(config)
-    info = run_experiment(cfg, out, force=force, resume=resume, threads=threads, quiet=quiet)
+    try:
+        info = run_experiment(cfg, out, force=force, resume=resume, threads=threads,
+                              quiet=quiet)
+    except RunInterrupted as exc:
+        # SIGINT / SIGTERM: a checkpoint was written; exit 128 + signal (130, 143)
+        typer.echo(str(exc).replace("CONFIG", str(config)), err=True)
+        raise typer.Exit(exc.exit_code) from None
     if not quiet:
         typer.echo(f"wrote {Path(out) / 'snapshots.h5'} ({info['n_snapshots']} snapshots) and "
                    f"{Path(out) / 'run.json'}; pressure error {info['pressure_error']:.2%}, "

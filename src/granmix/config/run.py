@@ -29,7 +29,9 @@ class CellConfig(_Section):
     length_x: float = Field(10.0, ge=3.0, le=1000.0, description="Lx [D43]")
     length_z: float = Field(10.0, ge=3.0, le=1000.0, description="Lz [D43]")
     bed_height: float = Field(20.0, ge=4.0, le=5000.0,
-                              description="distance between the plates' grain layers [D43]")
+                              description="distance between the plates' grain layers [D43]; "
+                                          "at least 4 D43 (thinner, no bulk between the "
+                                          "wall layers)")
     plate_layers: Literal[1, 2] = Field(2, description="frozen grain layers per plate (2: no "
                                         "holes a grain can fall through, paper)")
     plate_grains: Literal["mixture", "d_max"] = "mixture"
@@ -37,8 +39,10 @@ class CellConfig(_Section):
     g: float = Field(9.81, ge=0.0, le=1000.0, description="gravitational acceleration [m/s^2]")
     slope_angle: float = Field(60.0, gt=0.0, lt=90.0,
                                description="tilt of g from -y towards +x [deg]")
-    initial_solid_fraction: float = Field(0.30, gt=0.0, le=0.74,
-                                          description="of the loose random packing [-]")
+    initial_solid_fraction: float = Field(
+        0.30, gt=0.0, le=0.74,
+        description="of the loose random packing [-]; at most 0.74, the densest sphere "
+                    "packing (pi / sqrt(18)): no random placement reaches more")
 
     @model_validator(mode="after")
     def _lees_edwards_has_no_gravity(self):
@@ -120,7 +124,9 @@ class EngineConfig(_Section):
 
     backend: Literal["numba"] = "numba"
     dt_factor: float = Field(50.0, ge=10.0, le=1e4,
-                             description="dt = t_c / dt_factor (>= 10, MFIX's limit)")
+                             description="dt = t_c / dt_factor [-]; at least 10: a time step "
+                                         "above t_c / 10 resolves a contact in too few steps "
+                                         "to be stable (MFIX's limit; the engine refuses it)")
     integrator: Literal["symplectic_euler", "velocity_verlet"] = "symplectic_euler"
     skin: float = Field(0.1, gt=0.0, le=1.0, description="Verlet skin [d_min]")
     threads: int | None = Field(None, ge=1, le=1024)
@@ -137,6 +143,23 @@ class AnalysisConfig(_Section):
     n_bins: int = Field(50, ge=4, le=10000)
 
 
+class CheckpointConfig(_Section):
+    """Checkpoints for an exact restart (``granmix run --resume``; issue 8).
+
+    A checkpoint is written at the first protocol chunk boundary after ``every_steps`` time
+    steps or ``every_minutes`` of wall time since the previous one (whichever comes first; a
+    field set to none is not used), and when the run receives SIGINT/SIGTERM.
+    """
+
+    every_steps: int | None = Field(None, ge=1, le=10**12,
+                                    description="time steps between checkpoints [-]")
+    every_minutes: float | None = Field(10.0, gt=0.0, le=1e5, allow_inf_nan=False,
+                                        description="wall time between checkpoints [min]")
+    keep: int = Field(2, ge=2, le=100,
+                      description="newest checkpoints kept [-]; at least 2, so that a "
+                                  "damaged newest one falls back to the previous")
+
+
 class RunConfig(_Section):
     """One experiment: mixture, cell, state point, protocol, sampling, engine, seed."""
 
@@ -149,6 +172,7 @@ class RunConfig(_Section):
     sampling: SamplingConfig = Field(default_factory=SamplingConfig)
     engine: EngineConfig = Field(default_factory=EngineConfig)
     analysis: AnalysisConfig = Field(default_factory=AnalysisConfig)
+    checkpoint: CheckpointConfig = Field(default_factory=CheckpointConfig)
 
     @model_validator(mode="after")
     def _physically_safe(self):
