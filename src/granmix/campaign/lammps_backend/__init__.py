@@ -1,0 +1,21 @@
+"""LAMMPS as a second engine of the protocol (``engine.backend = "lammps"``).
+
+:func:`run_lammps_experiment` runs the Lees-Edwards bulk cell of a RunConfig in LAMMPS (on
+``mpi`` MPI ranks) and writes the same outputs as the numba engine: ``snapshots.h5`` in granmix's
+format and ``run.json`` with the same keys, so coarse graining, fits and figures do not care which
+engine ran. Needs the optional ``lammps`` and ``mpich`` wheels (``pip install 'granmix[lammps]'``).
+"""
+
+from granmix.campaign.lammps_backend.env import lammps_status, mpiexec, preload_mpi
+
+
+def __getattr__(name):
+    # Lazy: the in-LAMMPS driver (protocol.py, on every MPI rank) imports this package too.
+    if name == "run_lammps_experiment":
+        from granmix.campaign.lammps_backend.run import run_lammps_experiment
+
+        return run_lammps_experiment
+    raise AttributeError(name)
+
+
+__all__ = ["lammps_status", "mpiexec", "preload_mpi", "run_lammps_experiment"]

@@ -1,0 +1,208 @@
+"""The protocol of a Lees-Edwards bulk run, driven inside LAMMPS (every MPI rank runs this).
+
+``[mpiexec -n R] python -m granmix.campaign.lammps_backend.protocol job.json``
+
+The same phases as :mod:`granmix.campaign.experiment` (compaction under P with the shear off,
+a linear ramp of the shear rate, the transient until steady, sampling); every rank executes the
+same commands and reads the same global values, so all ranks take the same decisions. Rank 0
+writes the result JSON; snapshots are ``write_dump`` text files the parent process converts.
+
+Constant pressure. ``fix deform/pressure`` with ``remap v`` is broken in the PyPI build
+(LAMMPS 22 Jul 2025: the y rate is read in the wrong units and the box blows up), so the box
+height is held by short fixed-volume segments of ``segment_steps`` steps, after each of which
+the box is rescaled affinely in y (``change_box ... y final ... xy final ... remap``: atoms and
+tilt scaled, the strain xy/Ly kept) by the same Berendsen law as granmix's
+:class:`granmix.engine.BoxServo`: ``ln(Ly'/Ly) = dt_seg (sigma_yy - P) / (modulus tau)`` with
+the segment mean of sigma_yy, ``modulus = 10 P`` and ``tau = 50 t_c``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from granmix.campaign.lammps_backend.env import preload_mpi
+from granmix.campaign.lammps_backend.script import PAIR_ATOMS, PAIR_LOCAL, STRESS_SUM
+
+STEADY_CHUNKS = 10  # as granmix.campaign.experiment
+COMPACTION_CHUNKS = 20
+RAMP_CHUNKS = 10
+MAX_LOG_SCALE = 0.01  # at most 1 % height change per segment (a loose gas compacts smoothly)
+ATOM_COLUMNS = "id type radius mass x y z vx vy vz omegax omegay omegaz"
+
+
+class BulkDriver:
+    """LAMMPS handle plus the protocol state; ``job`` is the JSON written by run.py."""
+
+    def __init__(self, lmp, job: dict):
+        self.lmp, self.job = lmp, job
+        self.P = job["pressure"]
+        self.dt = job["dt"]
+        self.seg = int(job["segment_steps"])
+        self.gain = self.seg * self.dt / (job["servo_modulus"] * job["servo_time"])
+        self.rate = 0.0  # gammadot [1/s]
+        self.strain = 0.0
+        self.stress_log: list[float] = []  # segment means of sigma_yy [Pa]
+        self.steps = 0
+        every = max(1, self.seg // 10)
+        lmp.command(f"fix granmix_avg all ave/time {every} {self.seg // every} {self.seg} "
+                    f"c_{STRESS_SUM}[1] c_{STRESS_SUM}[2]")
+
+    # -------------------------------------------------------------- box and stress
+    def box(self) -> dict:
+        lo, hi, xy, _, _, _, _ = self.lmp.extract_box()
+        return {"lo": list(lo), "hi": list(hi), "xy": float(xy)}
+
+    def gap(self) -> float:
+        b = self.box()
+        return b["hi"][1] - b["lo"][1]
+
+    def volume(self) -> float:
+        b = self.box()
+        return math.prod(h - lo for lo, h in zip(b["lo"], b["hi"], strict=True))
+
+    def segment(self) -> tuple[float, float]:
+        """Run one fixed-volume segment, then rescale Ly; returns its mean (sigma_yy, sigma_xy)
+        [Pa] (compression positive; sigma_xy = -P_xy)."""
+        self.lmp.command(f"run {self.seg} post no")
+        self.steps += self.seg
+        vol = self.volume()
+        syy = -self.lmp.extract_fix("granmix_avg", 0, 1, 0) / vol
+        sxy = -self.lmp.extract_fix("granmix_avg", 0, 1, 1) / vol
+        self.stress_log.append(syy)
+        log_scale = max(-MAX_LOG_SCALE, min(MAX_LOG_SCALE, self.gain * (syy - self.P)))
+        b = self.box()
+        ly = (b["hi"][1] - b["lo"][1]) * math.exp(log_scale)
+        self.lmp.command(f"change_box all y final {b['lo'][1]!r} {b['lo'][1] + ly!r} "
+                         f"xy final {b['xy'] * math.exp(log_scale)!r} remap units box")
+        self.strain += self.rate * self.seg * self.dt
+        return syy, sxy
+
+    def chunk(self, n_steps: int) -> dict:
+        """About n_steps (whole segments); chunk means of sigma_yy and sigma_xy [Pa]."""
+        n = max(1, round(n_steps / self.seg))
+        values = [self.segment() for _ in range(n)]
+        return {"normal_stress": sum(v[0] for v in values) / n,
+                "shear_stress": sum(v[1] for v in values) / n}
+
+    def set_rate(self, rate: float) -> None:
+        """Lees-Edwards shear at gammadot = rate: tilted box, velocities remapped across y."""
+        if self.rate > 0:
+            self.lmp.command("unfix granmix_shear")
+        self.rate = rate
+        self.lmp.command(f"fix granmix_shear all deform 1 xy erate {rate!r} remap v flip yes")
+
+    def fluctuation(self) -> float:
+        """Mean squared velocity about the affine profile (zero at mid-height) [m^2/s^2]."""
+        self.lmp.command(f"variable granmix_gd equal {self.rate!r}")
+        self.lmp.command("variable granmix_fl atom "
+                         "(vx-v_granmix_gd*(y-ylo-0.5*ly))^2+vy^2+vz^2")
+        self.lmp.command("compute granmix_fla all reduce ave v_granmix_fl")
+        value = self.lmp.extract_compute("granmix_fla", 0, 0)
+        self.lmp.command("uncompute granmix_fla")
+        return float(value)
+
+    def contact_number(self) -> float:
+        """Mean contacts per grain (thermo evaluates it on the last step of every run)."""
+        return float(self.lmp.extract_variable("granmix_Z"))
+
+    def steps_for_strain(self, strain: float) -> int:
+        return max(1, round(strain / (self.rate * self.dt)))
+
+    def snapshot(self, folder: Path, k: int) -> dict:
+        self.lmp.command(f"write_dump all custom {folder}/atoms.{k}.txt {ATOM_COLUMNS} "
+                         "modify sort id format float %.17g")
+        self.lmp.command(f"write_dump all local {folder}/pairs.{k}.txt c_{PAIR_ATOMS}[1] "
+                         f"c_{PAIR_ATOMS}[2] c_{PAIR_LOCAL}[*] modify format float %.17g")
+        return {"time": self.lmp.get_thermo("time"), **self.box(),
+                "shear_velocity": self.rate * self.gap()}
+
+
+def steady(history: list[dict], rel_tol: float) -> bool:
+    """granmix's criterion on the last STEADY_CHUNKS chunks: fluctuation within rel_tol, the
+    box height ten times tighter (see granmix.campaign.experiment)."""
+    import numpy as np
+
+    from granmix.rheology.steady_state import steady_start
+
+    if len(history) < STEADY_CHUNKS:
+        return False
+    last = history[-STEADY_CHUNKS:]
+    rest = {"fluctuation": np.array([h["fluctuation"] for h in last])}
+    gap = {"gap": np.array([h["gap"] for h in last])}
+    return (steady_start(rest, STEADY_CHUNKS, rel_tol) is not None
+            and steady_start(gap, STEADY_CHUNKS, rel_tol / 10) is not None)
+
+
+def run_protocol(driver: BulkDriver, job: dict) -> dict:
+    """Compaction, ramp, transient, sampling; returns what run.py writes into run.json."""
+    p = job["protocol"]
+    folder = Path(job["dump_folder"])
+    compaction = max(1, round(p["compaction_time"] * job["t_p"] / driver.dt))
+    for _ in range(COMPACTION_CHUNKS):
+        driver.chunk(compaction // COMPACTION_CHUNKS)
+    gap = driver.gap()
+    V = job["inertial_number"] * gap * math.sqrt(driver.P / job["rho_s"]) / job["D43"]
+    driver.strain = 0.0
+    for k in range(1, RAMP_CHUNKS + 1):
+        driver.set_rate(V * k / RAMP_CHUNKS / driver.gap())
+        if p["ramp_strain"] > 0:
+            driver.chunk(driver.steps_for_strain(p["ramp_strain"] / RAMP_CHUNKS))
+    history, start, is_steady = [], driver.strain, False
+    while driver.strain - start < p["max_transient_strain"]:
+        driver.chunk(driver.steps_for_strain(p["steady_window_strain"] / STEADY_CHUNKS))
+        history.append({"gap": driver.gap(), "fluctuation": driver.fluctuation()})
+        if steady(history, p["steady_rel_tol"]):
+            is_steady = True
+            break
+    steady_strain, steady_time = driver.strain, driver.lmp.get_thermo("time")
+    s = job["sampling"]
+    every = (driver.steps_for_strain(s["interval_strain"]) if s["interval_strain"] is not None
+             else max(1, round(s["interval_time"] / driver.dt)))
+    every = max(1, round(every / driver.seg)) * driver.seg
+    window = (driver.steps_for_strain(s["window_strain"]) if s["window_strain"] is not None
+              else max(1, round(s["window_time"] / driver.dt)))
+    n_snap = max(2, round(window / every))
+    frames = [driver.snapshot(folder, 0)]
+    stresses, steps0, wall0 = [], driver.steps, time.perf_counter()
+    for k in range(1, n_snap):
+        stresses.append(driver.chunk(every))
+        frames.append(driver.snapshot(folder, k))
+    wall = time.perf_counter() - wall0
+    normal = sum(x["normal_stress"] for x in stresses) / len(stresses)
+    return {
+        "steady": is_steady, "steady_strain": steady_strain, "steady_time": steady_time,
+        "top_speed": V, "gap": driver.gap(), "shear_rate": driver.rate,
+        "n_snapshots": n_snap, "frames": frames, "plate_normal_stress": normal,
+        "pressure_error": abs(normal - driver.P) / driver.P,
+        "box_friction": -sum(x["shear_stress"] for x in stresses) / len(stresses) / normal,
+        "sampling_strain": (n_snap - 1) * every * driver.dt * driver.rate,
+        "sampling_steps": driver.steps - steps0, "sampling_wall": wall,
+        "mean_contact_number": driver.contact_number(), "stress_log": driver.stress_log,
+        "segment_steps": driver.seg, "total_steps": driver.steps,
+    }
+
+
+def main(job_path: str) -> None:
+    job = json.loads(Path(job_path).read_text())
+    preload_mpi()
+    import lammps
+
+    lmp = lammps.lammps(cmdargs=["-screen", "none", "-nocite", "-log", job["log"]])
+    try:
+        lmp.commands_list(job["commands"])
+        out = run_protocol(BulkDriver(lmp, job), job)
+        out["ranks"] = lmp.extract_setting("world_size")
+        out["lammps_version"] = lmp.version()
+        rank = lmp.extract_setting("world_rank")
+    finally:
+        lmp.close()
+    if rank == 0:
+        Path(job["result"]).write_text(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
