@@ -35,6 +35,14 @@ def test_example_is_valid_and_resolves_defaults():
         ({"cell": {"kind": "lees_edwards", "gravity": "vertical"}}, "Lees-Edwards"),
         ({"sampling": {"interval_time": 0.1, "interval_strain": 0.1}}, "not both"),
         ({"mixture": {"phase": [{"diameter_mm": 5, "fraction": 0.4}]}}, "summing to 1"),
+        ({"checkpoint": {"keep": 1}}, "checkpoint.keep"),
+        ({"checkpoint": {"every_minutes": 0.0}}, "checkpoint.every_minutes"),
+        ({"checkpoint": {"every_steps": 2.5}}, "checkpoint.every_steps"),
+        ({"checkpoint": {"every": 3}}, "checkpoint.every"),
+        # the unsafe combinations name their reason, not only the bound
+        ({"engine": {"dt_factor": 9.0}}, "above t_c / 10"),
+        ({"cell": {"initial_solid_fraction": 0.75}}, "densest sphere packing"),
+        ({"cell": {"bed_height": 3.9}}, "at least 4 D43"),
     ],
 )
 def test_bad_field_is_named(tmp_path, patch, needle):
@@ -56,10 +64,11 @@ def test_bad_field_is_named(tmp_path, patch, needle):
 _values = st.one_of(st.none(), st.booleans(), st.integers(-10, 10**6),
                     st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=5))
 _sections = st.sampled_from(["cell", "state", "protocol", "sampling", "engine", "analysis",
-                             "mixture", "bogus"])
+                             "mixture", "checkpoint", "bogus"])
 _keys = st.sampled_from(["kind", "length_x", "bed_height", "pressure", "top_speed",
                          "inertial_number", "dt_factor", "cutoff", "phase", "interval_strain",
-                         "compaction_time", "threads", "seed", "gravity", "x"])
+                         "compaction_time", "threads", "seed", "gravity", "x",
+                         "every_steps", "every_minutes", "keep"])
 
 
 @settings(max_examples=300, deadline=None)
@@ -77,3 +86,12 @@ def test_random_configs_never_raise_anything_but_clear_errors(tmp_path_factory, 
         load_run_config(path)
     except (ConfigFileError, InputError) as exc:
         assert str(exc).strip()
+
+
+def test_checkpoint_section_defaults_and_either_trigger():
+    data = tomllib.loads(SIMPLE_SHEAR)
+    c = RunConfig.model_validate(data).resolved()["checkpoint"]
+    assert c == {"every_steps": None, "every_minutes": 10.0, "keep": 2}
+    data["checkpoint"] = {"every_steps": 5000, "every_minutes": None}
+    c = RunConfig.model_validate(data).checkpoint
+    assert c.every_steps == 5000 and c.every_minutes is None

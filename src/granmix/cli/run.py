@@ -43,9 +43,10 @@ def run(
         info = run_experiment(cfg, out, force=force, resume=resume, threads=threads,
                               quiet=quiet)
     except RunInterrupted as exc:
-        # SIGINT / SIGTERM: a checkpoint was written; exit 128 + signal (130, 143)
+        # SIGINT / SIGTERM: a checkpoint was written; exit 128 + signal (130, 143). SystemExit,
+        # not typer.Exit: app.main() drops the code a command returns through click.
         typer.echo(str(exc).replace("CONFIG", str(config)), err=True)
-        raise typer.Exit(exc.exit_code) from None
+        raise SystemExit(exc.exit_code) from None
     if not quiet:
         typer.echo(f"wrote {Path(out) / 'snapshots.h5'} ({info['n_snapshots']} snapshots) and "
                    f"{Path(out) / 'run.json'}; pressure error {info['pressure_error']:.2%}, "

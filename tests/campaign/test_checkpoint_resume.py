@@ -1,0 +1,246 @@
+"""Nothing lost (issue 8): a run killed with SIGKILL at a random step and resumed from its
+checkpoints writes exactly the snapshots of an uninterrupted run; SIGTERM leaves a valid
+checkpoint and a readable snapshot file; bad output folders fail cleanly (real DEM runs of a
+138-grain Lees-Edwards box and a 106-grain plane-shear cell, about a second each)."""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import tomli_w
+
+from granmix.campaign import experiment
+from granmix.campaign.checkpoint import checkpoint_paths, read_checkpoint
+from granmix.campaign.experiment import run_experiment
+from granmix.config.run import RunConfig
+from granmix.core.errors import InputError
+from granmix.snapshots import OutputPathError, open_snapshots
+
+PROTOCOL = {"compaction_time": 5.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
+            "steady_rel_tol": 0.5, "max_transient_strain": 0.3}
+TINY_LE = {"seed": 3, "cell": {"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0,
+                               "bed_height": 5.0},
+           "state": {"inertial_number": 0.3}, "protocol": PROTOCOL,
+           "sampling": {"interval_strain": 0.05, "window_strain": 0.2},
+           # about 7 checkpoints over the run's 22709 steps: kills land between them
+           "checkpoint": {"every_steps": 3000}}
+TINY_PLANE = {**TINY_LE, "cell": {"length_x": 4.0, "length_z": 4.0, "bed_height": 6.0},
+              "checkpoint": {"every_steps": 2000}}
+# Kills itself with SIGKILL right after its k-th protocol step (a chunk or a phase change):
+# the process dies with no clean-up at all, like kill -9.
+DRIVER = """
+import os, signal, sys
+from granmix.campaign import experiment as ex
+from granmix.config.run import load_run_config
+config, out, kill_after = sys.argv[1], sys.argv[2], int(sys.argv[3])
+calls = [0]
+step = ex.ShearRun.step
+def step_then_maybe_die(self, open_writer):
+    step(self, open_writer)
+    calls[0] += 1
+    if calls[0] == kill_after:
+        os.kill(os.getpid(), signal.SIGKILL)
+ex.ShearRun.step = step_then_maybe_die
+print("started", flush=True)
+ex.run_experiment(load_run_config(config), out, threads=1, quiet=True,
+                  resume=len(sys.argv) > 4)
+"""
+
+
+def _config(tmp_path, data, name="c.toml"):
+    path = tmp_path / name
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def _reference(tmp_path_factory, data):
+    """An uninterrupted run and the number of protocol steps it took."""
+    out = tmp_path_factory.mktemp("reference")
+    calls = []
+    step = experiment.ShearRun.step
+
+    def counted(self, open_writer):
+        step(self, open_writer)
+        calls.append((self.phase, self.sim.step_count))
+
+    experiment.ShearRun.step = counted
+    try:
+        info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True)
+    finally:
+        experiment.ShearRun.step = step
+    return out, info, calls
+
+
+@pytest.fixture(scope="module")
+def reference_le(tmp_path_factory):
+    return _reference(tmp_path_factory, TINY_LE)
+
+
+@pytest.fixture(scope="module")
+def reference_plane(tmp_path_factory):
+    return _reference(tmp_path_factory, TINY_PLANE)
+
+
+def assert_same_snapshots(a, b):
+    with open_snapshots(a) as ra, open_snapshots(b) as rb:
+        assert len(ra) == len(rb) and ra.indices.tolist() == rb.indices.tolist()
+        for fa, fb in zip(ra, rb, strict=True):
+            assert fa.time == fb.time
+            for name in ("id", "position", "velocity", "omega", "radius"):
+                assert np.array_equal(getattr(fa.particles, name), getattr(fb.particles, name))
+            for name in ("i", "j", "force"):
+                assert np.array_equal(getattr(fa.contacts, name), getattr(fb.contacts, name))
+            assert fa.box.lo.tolist() == fb.box.lo.tolist()
+            assert fa.box.hi.tolist() == fb.box.hi.tolist()
+
+
+def _kill_and_resume(tmp_path, data, kill_after):
+    config = _config(tmp_path, data)
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-c", DRIVER, str(config), str(out), str(kill_after)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    assert not (out / "run.json").exists()
+    newest = read_checkpoint(checkpoint_paths(out / "checkpoints")[-1][1])
+    on_disk = 0
+    if (out / "snapshots.h5").exists():
+        with open_snapshots(out / "snapshots.h5") as snaps:
+            on_disk = len(snaps)
+    info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True,
+                          resume=True)
+    # snapshots the resumed run dropped and wrote again
+    return out, info, on_disk - newest.protocol["n_written"]
+
+
+@pytest.mark.parametrize("phase", ["compaction", "ramp", "transient", "sampling", "last"])
+def test_sigkilled_lees_edwards_run_resumes_bit_identically(tmp_path, reference_le, phase):
+    """Killed after a seeded random protocol step of each phase; "last": after the last
+    snapshot, so that sampling wrote snapshots after the newest checkpoint, which the resumed
+    run must drop and write again."""
+    ref_out, ref_info, calls = reference_le
+    in_phase = [k + 1 for k, (ph, _) in enumerate(calls) if ph == phase]
+    kill_after = len(calls) - 1 if phase == "last" else random.Random(8).choice(in_phase)
+    out, info, rewritten = _kill_and_resume(tmp_path, TINY_LE, kill_after)
+    assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
+    assert info["restarts"] == 1
+    for key in ("steady", "pressure_error", "steady_strain", "steady_time", "gap", "top_speed",
+                "sampling_strain", "n_snapshots", "mean_contact_number"):
+        assert info[key] == ref_info[key], key
+    if phase == "last":
+        assert rewritten >= 1
+    assert not (out / "checkpoints").exists()  # complete: the checkpoints are gone
+
+
+def test_sigkilled_plane_shear_run_resumes_bit_identically(tmp_path, reference_plane):
+    """Plate servo state, rigid-group force accumulators and the compaction -> shear servo
+    switch all survive a restart."""
+    ref_out, ref_info, calls = reference_plane
+    kill_after = random.Random(9).randrange(25, len(calls) - 1)
+    out, info, _ = _kill_and_resume(tmp_path, TINY_PLANE, kill_after)
+    assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
+    assert info["pressure_error"] == ref_info["pressure_error"]
+    assert info["plate_friction"] == ref_info["plate_friction"]
+
+
+def test_truncated_newest_checkpoint_falls_back_and_still_matches(tmp_path, reference_le):
+    ref_out, _, calls = reference_le
+    config = _config(tmp_path, TINY_LE)
+    out = tmp_path / "run"
+    subprocess.run([sys.executable, "-c", DRIVER, str(config), str(out), str(len(calls) - 1)],
+                   capture_output=True, timeout=120)
+    paths = checkpoint_paths(out / "checkpoints")
+    assert len(paths) == 2
+    newest = paths[-1][1]
+    newest.write_bytes(newest.read_bytes()[:5000])
+    with pytest.warns(RuntimeWarning, match="skipping checkpoint.*truncated"):
+        run_experiment(RunConfig.model_validate(TINY_LE), out, threads=1, quiet=True,
+                       resume=True)
+    assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
+
+
+def _granmix(*args):
+    return [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
+            "sys.exit(main(sys.argv[1:]))", *args]
+
+
+def test_sigterm_writes_a_checkpoint_exits_143_and_resume_finishes(tmp_path, reference_le):
+    ref_out, _, _ = reference_le
+    config = _config(tmp_path, {**TINY_LE, "checkpoint": {"every_minutes": 60.0}})
+    out = tmp_path / "run"
+    proc = subprocess.Popen(_granmix("run", str(config), "--out", str(out), "--threads", "1",
+                                     "--quiet"), stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not (out / "snapshots.h5").exists():  # stop it while it samples
+        assert proc.poll() is None and time.monotonic() - t0 < 120, "finished too early"
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "--resume" in err and "SIGTERM" in err
+    (path,) = [p for _, p in checkpoint_paths(out / "checkpoints")]
+    ckpt = read_checkpoint(path)  # valid: digest checked
+    with open_snapshots(out / "snapshots.h5") as snaps:  # readable, as the checkpoint says
+        assert len(snaps) == ckpt.protocol["n_written"] >= 1
+        list(snaps)
+    # A fresh run into the folder is refused (it would throw the checkpoint away)...
+    again = subprocess.run(_granmix("run", str(config), "--out", str(out), "--quiet"),
+                           capture_output=True, text=True, timeout=120)
+    assert again.returncode == 2 and "--resume" in again.stderr
+    # ... and --resume finishes it exactly.
+    done = subprocess.run(_granmix("run", str(config), "--out", str(out), "--threads", "1",
+                                   "--quiet", "--resume"), capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
+    assert json.loads((out / "run.json").read_text())["restarts"] == 1
+
+
+def test_resume_refuses_another_config_and_an_empty_folder(tmp_path, reference_le):
+    _, _, calls = reference_le
+    with pytest.raises(InputError, match="valid checkpoint"):
+        run_experiment(RunConfig.model_validate(TINY_LE), tmp_path / "empty", resume=True,
+                       quiet=True)
+    config = _config(tmp_path, TINY_LE)
+    out = tmp_path / "run"
+    subprocess.run([sys.executable, "-c", DRIVER, str(config), str(out), str(len(calls) // 2)],
+                   capture_output=True, timeout=120)
+    other = {**TINY_LE, "state": {"inertial_number": 0.2}}
+    with pytest.warns(RuntimeWarning), pytest.raises(InputError, match="differs in.*state"):
+        run_experiment(RunConfig.model_validate(other), out, resume=True, quiet=True)
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """A real 3 MB file system (needs root and mount rights; skipped otherwise)."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    if os.geteuid() != 0 or subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(mnt)],
+            capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", str(mnt)], check=True)
+
+
+def test_full_disk_and_read_only_folder_fail_cleanly(small_tmpfs):
+    """3 MB is less than the reserve a checkpoint or snapshot keeps free: the run stops with a
+    clear error and leaves no file that looks complete (no run.json, no checkpoint, no temp)."""
+    cfg = RunConfig.model_validate(TINY_LE)
+    out = small_tmpfs / "run"
+    with pytest.raises(OutputPathError, match="nearly full"):
+        run_experiment(cfg, out, threads=1, quiet=True)
+    left = [p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()]
+    assert left == []
+    subprocess.run(["mount", "-o", "remount,ro", str(small_tmpfs)], check=True)
+    with pytest.raises(OutputPathError, match="read-only"):
+        run_experiment(cfg, out, threads=1, quiet=True)
+    with pytest.raises(OutputPathError, match="read-only"):
+        run_experiment(cfg, small_tmpfs / "new", threads=1, quiet=True)
