@@ -8,12 +8,14 @@ same commands and reads the same global values, so all ranks take the same decis
 writes the result JSON; snapshots are ``write_dump`` text files the parent process converts.
 
 Constant pressure. ``fix deform/pressure`` with ``remap v`` is broken in the PyPI build
-(LAMMPS 22 Jul 2025: the y rate is read in the wrong units and the box blows up), so the box
-height is held by short fixed-volume segments of ``segment_steps`` steps, after each of which
-the box is rescaled affinely in y (``change_box ... y final ... xy final ... remap``: atoms and
-tilt scaled, the strain xy/Ly kept) by the same Berendsen law as granmix's
-:class:`granmix.engine.BoxServo`: ``ln(Ly'/Ly) = dt_seg (sigma_yy - P) / (modulus tau)`` with
-the segment mean of sigma_yy, ``modulus = 10 P`` and ``tau = 50 t_c``.
+(LAMMPS 22 Jul 2025: the y rate is read in the wrong units and the box blows up), so the driver
+closes the loop itself, in short segments of ``segment_steps`` steps: during a segment one
+``fix deform 1 y vel Vy xy erate gammadot remap v`` moves the box height at the constant speed
+Vy = Ly d ln Ly / dt asked for by the previous segment's mean sigma_yy, through the same
+Berendsen law as granmix's :class:`granmix.engine.BoxServo`:
+``d ln Ly / dt = (sigma_yy - P) / (modulus tau)`` with ``modulus = 10 P`` and ``tau = 50 t_c``.
+(Rescaling the box affinely between fixed-volume segments, ``change_box ... remap``, was tried
+first: the jumps in the overlaps biased the snapshots' sigma_yy by +25 % at kappa = 1e4.)
 """
 
 from __future__ import annotations
@@ -42,7 +44,10 @@ class BulkDriver:
         self.P = job["pressure"]
         self.dt = job["dt"]
         self.seg = int(job["segment_steps"])
-        self.gain = self.seg * self.dt / (job["servo_modulus"] * job["servo_time"])
+        # d ln Ly / dt = gain (sigma_yy - P), as granmix.engine.BoxServo
+        self.gain = 1.0 / (job["servo_modulus"] * job["servo_time"])
+        self.height_rate = 0.0  # [1/s]
+        self._deforming = False
         self.rate = 0.0  # gammadot [1/s]
         self.strain = 0.0
         self.stress_log: list[float] = []  # segment means of sigma_yy [Pa]
@@ -65,21 +70,31 @@ class BulkDriver:
         return math.prod(h - lo for lo, h in zip(b["lo"], b["hi"], strict=True))
 
     def segment(self) -> tuple[float, float]:
-        """Run one fixed-volume segment, then rescale Ly; returns its mean (sigma_yy, sigma_xy)
-        [Pa] (compression positive; sigma_xy = -P_xy)."""
+        """Run one segment with the box height changing at the rate the last segment's mean
+        sigma_yy asks for; returns this segment's mean (sigma_yy, sigma_xy) [Pa] (compression
+        positive: sigma = -P of LAMMPS)."""
+        ly = self.gap()
+        self._deform(ly * self.height_rate)
         self.lmp.command(f"run {self.seg} post no")
         self.steps += self.seg
         vol = self.volume()
         syy = -self.lmp.extract_fix("granmix_avg", 0, 1, 0) / vol
         sxy = -self.lmp.extract_fix("granmix_avg", 0, 1, 1) / vol
         self.stress_log.append(syy)
-        log_scale = max(-MAX_LOG_SCALE, min(MAX_LOG_SCALE, self.gain * (syy - self.P)))
-        b = self.box()
-        ly = (b["hi"][1] - b["lo"][1]) * math.exp(log_scale)
-        self.lmp.command(f"change_box all y final {b['lo'][1]!r} {b['lo'][1] + ly!r} "
-                         f"xy final {b['xy'] * math.exp(log_scale)!r} remap units box")
+        limit = MAX_LOG_SCALE / (self.seg * self.dt)
+        self.height_rate = max(-limit, min(limit, self.gain * (syy - self.P)))
         self.strain += self.rate * self.seg * self.dt
         return syy, sxy
+
+    def _deform(self, height_velocity: float) -> None:
+        """One fix deform for both motions: y at ``height_velocity`` [m/s], xy at the shear
+        rate; ``remap v`` (Lees-Edwards: a grain crossing y gets the image's velocity)."""
+        if self._deforming:
+            self.lmp.command("unfix granmix_deform")
+        shear = f" xy erate {self.rate!r}" if self.rate > 0 else ""
+        self.lmp.command(f"fix granmix_deform all deform 1 y vel {height_velocity!r}{shear} "
+                         "remap v flip yes")
+        self._deforming = True
 
     def chunk(self, n_steps: int) -> dict:
         """About n_steps (whole segments); chunk means of sigma_yy and sigma_xy [Pa]."""
@@ -89,11 +104,8 @@ class BulkDriver:
                 "shear_stress": sum(v[1] for v in values) / n}
 
     def set_rate(self, rate: float) -> None:
-        """Lees-Edwards shear at gammadot = rate: tilted box, velocities remapped across y."""
-        if self.rate > 0:
-            self.lmp.command("unfix granmix_shear")
+        """Lees-Edwards shear at gammadot = rate [1/s] from the next segment on."""
         self.rate = rate
-        self.lmp.command(f"fix granmix_shear all deform 1 xy erate {rate!r} remap v flip yes")
 
     def fluctuation(self) -> float:
         """Mean squared velocity about the affine profile (zero at mid-height) [m^2/s^2]."""
