@@ -169,7 +169,9 @@ def _granmix(*args):
             "sys.exit(main(sys.argv[1:]))", *args]
 
 
-def test_sigterm_writes_a_checkpoint_exits_143_and_resume_finishes(tmp_path, reference_le):
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_signal_writes_a_checkpoint_exits_128_plus_n_and_resume_finishes(tmp_path, reference_le,
+                                                                         signum):
     ref_out, _, _ = reference_le
     config = _config(tmp_path, {**TINY_LE, "checkpoint": {"every_minutes": 60.0}})
     out = tmp_path / "run"
@@ -179,15 +181,17 @@ def test_sigterm_writes_a_checkpoint_exits_143_and_resume_finishes(tmp_path, ref
     while not (out / "snapshots.h5").exists():  # stop it while it samples
         assert proc.poll() is None and time.monotonic() - t0 < 120, "finished too early"
         time.sleep(0.005)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 128 + signal.SIGTERM, err
-    assert "--resume" in err and "SIGTERM" in err
+    assert proc.returncode == 128 + signum, err  # 143 for SIGTERM, 130 for SIGINT
+    assert "--resume" in err and signal.Signals(signum).name in err and "Traceback" not in err
     (path,) = [p for _, p in checkpoint_paths(out / "checkpoints")]
     ckpt = read_checkpoint(path)  # valid: digest checked
     with open_snapshots(out / "snapshots.h5") as snaps:  # readable, as the checkpoint says
         assert len(snaps) == ckpt.protocol["n_written"] >= 1
         list(snaps)
+    if signum == signal.SIGINT:
+        return  # the rest is the same for both
     # A fresh run into the folder is refused (it would throw the checkpoint away)...
     again = subprocess.run(_granmix("run", str(config), "--out", str(out), "--quiet"),
                            capture_output=True, text=True, timeout=120)
@@ -244,3 +248,33 @@ def test_full_disk_and_read_only_folder_fail_cleanly(small_tmpfs):
         run_experiment(cfg, out, threads=1, quiet=True)
     with pytest.raises(OutputPathError, match="read-only"):
         run_experiment(cfg, small_tmpfs / "new", threads=1, quiet=True)
+
+
+@pytest.mark.slow
+def test_sigkill_at_random_wall_times_then_resume_is_exact(tmp_path, reference_le):
+    """kill -9 from outside at seeded random moments (inside a numba kernel, a checkpoint
+    write, a snapshot write, the resume itself): every resume ends bit-identical."""
+    ref_out, _, _ = reference_le
+    config = _config(tmp_path, {**TINY_LE, "checkpoint": {"every_steps": 1500}})
+    rng = random.Random(88)
+    for trial in range(12):
+        out = tmp_path / f"run{trial}"
+        for attempt in range(3):  # the first run, then resumes, each killed at random
+            args = [str(config), str(out), "0"] + (["resume"] if attempt else [])
+            proc = subprocess.Popen([sys.executable, "-c", DRIVER, *args],
+                                    stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+            assert proc.stdout.readline().strip() == "started"
+            time.sleep(rng.uniform(0.0, 1.2))
+            proc.kill()
+            proc.wait()
+            if not checkpoint_paths(out / "checkpoints") or (out / "run.json").exists():
+                break
+        if (out / "run.json").exists():
+            continue  # it finished before the kill
+        if not checkpoint_paths(out / "checkpoints"):
+            with pytest.raises(InputError):  # killed before its first checkpoint
+                run_experiment(RunConfig.model_validate(TINY_LE), out, resume=True, quiet=True)
+            continue
+        run_experiment(RunConfig.model_validate(TINY_LE), out, threads=1, quiet=True,
+                       resume=True)
+        assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")

@@ -183,6 +183,16 @@ def write_checkpoint(folder, sequence: int, engine: dict, protocol: dict, config
     return final
 
 
+def discard_temporaries(folder) -> list[Path]:
+    """Remove the temporary files a killed checkpoint write left in ``folder``; returns them.
+    (They never look like checkpoints: :func:`checkpoint_paths` ignores them anyway.)"""
+    folder = Path(folder)
+    found = sorted(folder.glob(".ckpt-*.h5.tmp")) if folder.is_dir() else []
+    for p in found:
+        p.unlink(missing_ok=True)
+    return found
+
+
 def _fsync_dir(folder: Path) -> None:
     try:
         fd = os.open(folder, os.O_RDONLY)

@@ -46,6 +46,7 @@ from granmix.campaign.checkpoint import (
     RunInterrupted,
     StopSignals,
     checkpoint_paths,
+    discard_temporaries,
     newest_valid_checkpoint,
     truncate_snapshots,
     write_checkpoint,
@@ -305,6 +306,7 @@ def _resume(cfg: RunConfig, out: Path, run: ShearRun, threads: int | None) -> in
                                                          f"(differs in {keys})")
         truncate_snapshots(snapshots, int(ckpt.protocol["n_written"]))
 
+    discard_temporaries(out / CHECKPOINTS)
     ckpt = newest_valid_checkpoint(out / CHECKPOINTS, accept)
     saved = int(ckpt.engine["threads"])
     if threads is not None and threads != saved:
@@ -316,6 +318,26 @@ def _resume(cfg: RunConfig, out: Path, run: ShearRun, threads: int | None) -> in
     run.load_progress(protocol)
     run.restarts += 1
     return ckpt.sequence
+
+
+def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out: Path) -> None:
+    """Step the protocol to its end: checkpoints when due; on a signal, one and stop."""
+    attrs = run.cell.snapshot_attrs(run.cfg)
+
+    def open_writer(mode):
+        return SnapshotWriter(out / SNAPSHOTS, attrs if mode == "w" else None, mode=mode)
+
+    while run.phase != "done":
+        if stop.signum is not None:
+            path = checkpointer.write()
+            run.close_writer()
+            name = signal.Signals(stop.signum).name
+            raise RunInterrupted(stop.signum, (
+                f"{name}: stopped at step {run.sim.step_count} ({run.phase}) after writing "
+                f"{path}; continue with: granmix run CONFIG --out {out} --resume"))
+        run.step(open_writer)
+        if checkpointer.schedule.due(run.sim.step_count):
+            checkpointer.write()
 
 
 def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None = None,
@@ -331,40 +353,24 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
     """
     out = ensure_writable_dir(Path(out))
     _check_output(out, force, resume)
-    cell = (build_bulk_cell(cfg, threads=threads) if cfg.cell.kind == "lees_edwards"
-            else build_cell(cfg, threads=threads))
-    progress = RunProgress(quiet=quiet)
-    run = ShearRun(cfg, cell, progress)
-    snapshots = out / SNAPSHOTS
-    (out / "run.json").unlink(missing_ok=True)
-    if resume:
-        sequence = _resume(cfg, out, run, threads)
-    else:
-        shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
-        snapshots.unlink(missing_ok=True)
-        sequence = 0
-    attrs = cell.snapshot_attrs(cfg)
-
-    def open_writer(mode):
-        return SnapshotWriter(snapshots, attrs if mode == "w" else None, mode=mode)
-
-    checkpointer = _Checkpointer(cfg, out, run, sequence)
-    try:
-        with StopSignals(handle_signals) as stop, progress:
-            while run.phase != "done":
-                run.step(open_writer)
-                if stop.signum is not None:
-                    path = checkpointer.write()
-                    run.close_writer()
-                    name = signal.Signals(stop.signum).name
-                    raise RunInterrupted(stop.signum, (
-                        f"{name}: stopped at step {run.sim.step_count} ({run.phase}) after "
-                        f"writing {path}; continue with: granmix run CONFIG --out {out} "
-                        f"--resume"))
-                if checkpointer.schedule.due(run.sim.step_count):
-                    checkpointer.write()
-    finally:
-        run.close_writer()
+    with StopSignals(handle_signals) as stop:  # a signal while building stops at step 0
+        cell = (build_bulk_cell(cfg, threads=threads) if cfg.cell.kind == "lees_edwards"
+                else build_cell(cfg, threads=threads))
+        progress = RunProgress(quiet=quiet)
+        run = ShearRun(cfg, cell, progress)
+        (out / "run.json").unlink(missing_ok=True)
+        if resume:
+            sequence = _resume(cfg, out, run, threads)
+        else:
+            shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
+            (out / SNAPSHOTS).unlink(missing_ok=True)
+            sequence = 0
+        checkpointer = _Checkpointer(cfg, out, run, sequence)
+        try:
+            with progress:
+                _execute(run, checkpointer, stop, out)
+        finally:
+            run.close_writer()
     sampled = run.sampled()
     speed = cell.n_free * run.sampling_steps / max(run.sampling_wall, 1e-9)
     info = {
