@@ -95,3 +95,20 @@ def test_checkpoint_section_defaults_and_either_trigger():
     data["checkpoint"] = {"every_steps": 5000, "every_minutes": None}
     c = RunConfig.model_validate(data).checkpoint
     assert c.every_steps == 5000 and c.every_minutes is None
+
+
+def test_every_numeric_field_states_its_unit():
+    """So that every refusal line ('...; field is <description>') carries the unit."""
+    import typing
+
+    from granmix.config import run as r
+
+    models = [r.CellConfig, r.StateConfig, r.ProtocolConfig, r.SamplingConfig, r.ContactConfig,
+              r.EngineConfig, r.AnalysisConfig, r.CheckpointConfig, r.RunConfig]
+    missing = []
+    for model in models:
+        for name, info in model.model_fields.items():
+            kinds = typing.get_args(info.annotation) or (info.annotation,)
+            if any(k in (int, float) for k in kinds) and "[" not in (info.description or ""):
+                missing.append(f"{model.__name__}.{name}")
+    assert missing == []

@@ -85,10 +85,14 @@ class ProtocolConfig(_Section):
 class SamplingConfig(_Section):
     """Snapshots: an interval and a window, each in time [s] or in strain (one of each)."""
 
-    interval_strain: float | None = Field(None, gt=0.0, le=100.0)
-    interval_time: float | None = Field(None, gt=0.0, le=1e4, description="[s]")
-    window_strain: float | None = Field(None, gt=0.0, le=1e4)
-    window_time: float | None = Field(None, gt=0.0, le=1e6, description="[s]")
+    interval_strain: float | None = Field(None, gt=0.0, le=100.0,
+                                          description="between snapshots [strain]")
+    interval_time: float | None = Field(None, gt=0.0, le=1e4,
+                                        description="between snapshots [s]")
+    window_strain: float | None = Field(None, gt=0.0, le=1e4,
+                                        description="sampled after steady state [strain]")
+    window_time: float | None = Field(None, gt=0.0, le=1e6,
+                                      description="sampled after steady state [s]")
 
     @model_validator(mode="after")
     def _defaults_and_exclusive(self):
@@ -114,7 +118,8 @@ class ContactConfig(_Section):
     mew_r: float = Field(0.0, ge=0.0, le=1.0, description="rolling resistance length [m]")
     friction_rule: Literal["mean", "min", "geometric"] = "mean"
     restitution: float | None = Field(None, gt=0.0, le=1.0,
-                                      description="one e for every pair (default: phases' e)")
+                                      description="one e for every pair [-] (default: "
+                                                  "the phases' e)")
     kappa: float = Field(1e4, gt=0.0, le=1e9, description="k_n = kappa P d [-]")
     stiffness_diameter: Literal["D43", "d_min", "d_max"] = "D43"
 
@@ -129,7 +134,8 @@ class EngineConfig(_Section):
                                          "to be stable (MFIX's limit; the engine refuses it)")
     integrator: Literal["symplectic_euler", "velocity_verlet"] = "symplectic_euler"
     skin: float = Field(0.1, gt=0.0, le=1.0, description="Verlet skin [d_min]")
-    threads: int | None = Field(None, ge=1, le=1024)
+    threads: int | None = Field(None, ge=1, le=1024,
+                                description="numba threads [-] (default: 1 per 2000 grains)")
     max_overlap_fraction: float = Field(0.05, gt=0.0, lt=0.5,
                                         description="instability guard [-] of the diameter")
     contact: ContactConfig = Field(default_factory=ContactConfig)
@@ -140,7 +146,7 @@ class AnalysisConfig(_Section):
 
     cutoff: float = Field(2.0, gt=0.0, le=100.0, description="Lucy cutoff c [D43]")
     wall_exclusion: float = Field(3.0, ge=0.0, le=100.0, description="[D43] from each wall")
-    n_bins: int = Field(50, ge=4, le=10000)
+    n_bins: int = Field(50, ge=4, le=10000, description="profile bins across the gap [-]")
 
 
 class CheckpointConfig(_Section):
@@ -163,7 +169,7 @@ class CheckpointConfig(_Section):
 class RunConfig(_Section):
     """One experiment: mixture, cell, state point, protocol, sampling, engine, seed."""
 
-    seed: int = Field(1, ge=0, lt=2**63)
+    seed: int = Field(1, ge=0, lt=2**63, description="of the initial packing [-]")
     mixture: MixtureConfig = Field(
         default_factory=lambda: MixtureConfig.model_validate({"phase": [{}]}))
     cell: CellConfig = Field(default_factory=CellConfig)
