@@ -20,6 +20,15 @@ Protocol (SPEC.md section 4; every number is a config field):
 
 V comes from ``state.top_speed`` or from the target inertial number:
 V = I H sqrt(P / rho_s) / D43 with H the plate gap after compaction.
+
+Nothing lost (issue 8): the protocol advances in steps of one chunk (20 for compaction, 10 for
+the ramp, then transient and sampling chunks) or one phase change. After any step, when
+``checkpoint.every_steps`` time steps or ``checkpoint.every_minutes`` have passed, the run
+writes a checkpoint (:mod:`granmix.campaign.checkpoint`: engine state + protocol progress).
+Checkpoints sit only on boundaries the protocol has anyway and only read the state, so a run
+with checkpoints follows the same trajectory as one without; ``resume=True`` reloads the newest
+valid one, drops any snapshot written after it, and continues bit-identically (same thread
+count). Granularity: a checkpoint or a signal waits for the end of the current chunk.
 """
 
 from __future__ import annotations
