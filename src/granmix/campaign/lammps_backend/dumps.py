@@ -5,9 +5,11 @@ from LAMMPS' tilted box into granmix's orthogonal Lees-Edwards box (x modulo Lx;
 lie within [ylo, yhi)), velocities kept (LAMMPS stores the lab velocity, streaming included, as
 granmix does). Contacts (``dump local`` of ``property/local patom1 patom2`` and ``pair/local
 dist dx dy dz fx fy fz p1 p2 p3 cutoff radius``): the pairs with r < R_i + R_j; force on i =
-central (fx, fy, fz) + tangential (p1, p2, p3); branch x_j - x_i = -(dx, dy, dz) (minimum image,
-LAMMPS resolves the sheared images); contact point on the radical plane (SPEC.md section 3),
-x_i + a_i n with a_i = r/2 + (R_i^2 - R_j^2) / (2 r), next to i's folded position.
+central (fx, fy, fz) + tangential (p1, p2, p3); branch x_j - x_i, the Lees-Edwards minimum
+image of the folded positions in the snapshot's box (LAMMPS' own dx dy dz of a pair across y lag
+the box by one step of fix deform: its ghosts were placed before the step's box change); contact
+point on the radical plane (SPEC.md section 3), x_i + a_i n with
+a_i = r/2 + (R_i^2 - R_j^2) / (2 r), next to i's folded position.
 
 The force LAMMPS reports here is the pair's ``single()`` evaluated at the end of the step, with the
 full-step velocities: its dashpot part differs from the force used in the step (half-step
@@ -51,19 +53,33 @@ def read_snapshot(atoms_file: Path, pairs_file: Path, meta: dict) -> Frame:
                           frozen=np.zeros(len(ids), dtype=bool))
     box = Box(lo, hi, periodic=(True, True, True), xy_offset=float(meta["xy"]),
               shear_velocity=float(meta["shear_velocity"]))
-    return Frame(meta["time"], box, particles, _contacts(pairs_file, ids, radius, pos), {})
+    contacts = _contacts(pairs_file, ids, radius, pos, length, float(meta["xy"]))
+    return Frame(meta["time"], box, particles, contacts, {})
 
 
-def _contacts(pairs_file: Path, ids: np.ndarray, radius: np.ndarray, pos: np.ndarray) -> Contacts:
+def minimum_image(d: np.ndarray, length: np.ndarray, xy: float) -> np.ndarray:
+    """Lees-Edwards minimum image of separations d (M, 3) [m] in a box of edge lengths
+    ``length`` whose image across y is shifted by ``xy`` in x."""
+    d = np.array(d, dtype=np.float64)
+    ny = np.round(d[:, 1] / length[1])
+    d[:, 1] -= ny * length[1]
+    d[:, 0] -= ny * xy
+    for axis in (0, 2):
+        d[:, axis] -= np.round(d[:, axis] / length[axis]) * length[axis]
+    return d
+
+
+def _contacts(pairs_file: Path, ids: np.ndarray, radius: np.ndarray, pos: np.ndarray,
+              length: np.ndarray, xy: float) -> Contacts:
     p = _table(pairs_file, 12)
     row = np.full(int(ids.max()) + 1, -1, dtype=np.int64)
     row[ids] = np.arange(len(ids))
     i = row[p[:, 0].astype(np.int64) - ID_OFFSET]
     j = row[p[:, 1].astype(np.int64) - ID_OFFSET]
-    dist = p[:, 2]
-    touching = dist < radius[i] + radius[j]
-    i, j, p, dist = i[touching], j[touching], p[touching], dist[touching]
-    branch = -p[:, 3:6]
+    branch = minimum_image(pos[j] - pos[i], length, xy)
+    dist = np.linalg.norm(branch, axis=1)
+    touching = p[:, 2] < radius[i] + radius[j]  # as LAMMPS saw the pair when it computed it
+    i, j, p, dist, branch = i[touching], j[touching], p[touching], dist[touching], branch[touching]
     force = p[:, 6:9] + p[:, 9:12]
     a_i = 0.5 * dist + (radius[i] ** 2 - radius[j] ** 2) / (2.0 * dist)
     point = pos[i] + (a_i / dist)[:, None] * branch

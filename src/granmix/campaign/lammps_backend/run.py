@@ -128,7 +128,7 @@ def run_lammps_experiment(cfg: RunConfig, out, *, mpi: int = 1, label: str = "",
         "target_inertial_number": cfg.state.inertial_number, "pressure": cfg.state.pressure,
         "D43": cell.D43, "rho_s": cell.rho_s, "k_n": sim.law.k_n, "dt": sim.dt, "t_c": sim.t_c,
         "n_particles": cell.n_free, "n_wall_particles": 0, "geometry": "lees_edwards",
-        "plate_friction": None,
+        "plate_friction": None, "restarts": 0,
         "particle_steps_per_second": cell.n_free * result.pop("sampling_steps")
         / max(result.pop("sampling_wall"), 1e-9),
         "servo_stress_tail": stress_log[-200:],
