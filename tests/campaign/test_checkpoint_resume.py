@@ -22,31 +22,40 @@ from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.snapshots import OutputPathError, open_snapshots
 
-PROTOCOL = {"compaction_time": 5.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
+# compaction chunks of 1534 steps (LE) and 2301 (plane): longer than a segment of
+# experiment.SEGMENT_STEPS, so checkpoints also fall inside chunks
+PROTOCOL = {"compaction_time": 10.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
             "steady_rel_tol": 0.5, "max_transient_strain": 0.3}
 TINY_LE = {"seed": 3, "cell": {"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0,
                                "bed_height": 5.0},
            "state": {"inertial_number": 0.3}, "protocol": PROTOCOL,
            "sampling": {"interval_strain": 0.05, "window_strain": 0.2},
-           # about 7 checkpoints over the run's 22709 steps: kills land between them
-           "checkpoint": {"every_steps": 3000}}
+           # about 12 checkpoints over the run's ~30000 steps, some inside compaction chunks
+           "checkpoint": {"every_steps": 2500}}
 TINY_PLANE = {**TINY_LE, "cell": {"length_x": 4.0, "length_z": 4.0, "bed_height": 6.0},
+              "protocol": {**PROTOCOL, "compaction_time": 15.0},
               "checkpoint": {"every_steps": 2000}}
-# Kills itself with SIGKILL right after its k-th protocol step (a chunk or a phase change):
-# the process dies with no clean-up at all, like kill -9.
+# Kills itself with SIGKILL right after its k-th protocol step (a chunk or a phase change) or
+# its k-th checkpoint: the process dies with no clean-up at all, like kill -9.
 DRIVER = """
 import os, signal, sys
 from granmix.campaign import experiment as ex
 from granmix.config.run import load_run_config
-config, out, kill_after = sys.argv[1], sys.argv[2], int(sys.argv[3])
+config, out, kill_after = sys.argv[1], sys.argv[2], sys.argv[3]
+what, k = kill_after.split(":") if ":" in kill_after else ("step", kill_after)
 calls = [0]
-step = ex.ShearRun.step
-def step_then_maybe_die(self, open_writer):
-    step(self, open_writer)
-    calls[0] += 1
-    if calls[0] == kill_after:
-        os.kill(os.getpid(), signal.SIGKILL)
-ex.ShearRun.step = step_then_maybe_die
+def counting(function):
+    def then_maybe_die(*args, **kwargs):
+        result = function(*args, **kwargs)
+        calls[0] += 1
+        if calls[0] == int(k):
+            os.kill(os.getpid(), signal.SIGKILL)
+        return result
+    return then_maybe_die
+if what == "step":
+    ex.ShearRun.step = counting(ex.ShearRun.step)
+else:
+    ex.write_checkpoint = counting(ex.write_checkpoint)
 print("started", flush=True)
 ex.run_experiment(load_run_config(config), out, threads=1, quiet=True,
                   resume=len(sys.argv) > 4)
@@ -60,21 +69,26 @@ def _config(tmp_path, data, name="c.toml"):
 
 
 def _reference(tmp_path_factory, data):
-    """An uninterrupted run and the number of protocol steps it took."""
+    """An uninterrupted run, its protocol steps (phase after each) and its checkpoints
+    (whether each fell inside a chunk)."""
     out = tmp_path_factory.mktemp("reference")
-    calls = []
-    step = experiment.ShearRun.step
+    calls, checkpoints = [], []
+    step, write = experiment.ShearRun.step, experiment.write_checkpoint
 
     def counted(self, open_writer):
         step(self, open_writer)
         calls.append((self.phase, self.sim.step_count))
 
-    experiment.ShearRun.step = counted
+    def spied(folder, sequence, engine, protocol, config, keep):
+        checkpoints.append(protocol["pending"] is not None)
+        return write(folder, sequence, engine, protocol, config, keep=keep)
+
+    experiment.ShearRun.step, experiment.write_checkpoint = counted, spied
     try:
         info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True)
     finally:
-        experiment.ShearRun.step = step
-    return out, info, calls
+        experiment.ShearRun.step, experiment.write_checkpoint = step, write
+    return out, info, calls, checkpoints
 
 
 @pytest.fixture(scope="module")
@@ -114,19 +128,31 @@ def _kill_and_resume(tmp_path, data, kill_after):
             on_disk = len(snaps)
     info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True,
                           resume=True)
-    # snapshots the resumed run dropped and wrote again
-    return out, info, on_disk - newest.protocol["n_written"]
+    # snapshots the resumed run dropped and wrote again; whether it resumed inside a chunk
+    return out, info, on_disk - newest.protocol["n_written"], newest.protocol["pending"]
 
 
-@pytest.mark.parametrize("phase", ["compaction", "ramp", "transient", "sampling", "last"])
+def _mid_chunk_kill(checkpoints, seed):
+    """'checkpoint:k' for a seeded random checkpoint written inside a chunk."""
+    inside = [k + 1 for k, pending in enumerate(checkpoints) if pending]
+    assert inside, "no checkpoint fell inside a chunk"
+    return f"checkpoint:{random.Random(seed).choice(inside)}"
+
+
+@pytest.mark.parametrize("phase", ["compaction", "ramp", "transient", "sampling", "last",
+                                   "inside_a_chunk"])
 def test_sigkilled_lees_edwards_run_resumes_bit_identically(tmp_path, reference_le, phase):
     """Killed after a seeded random protocol step of each phase; "last": after the last
     snapshot, so that sampling wrote snapshots after the newest checkpoint, which the resumed
-    run must drop and write again."""
-    ref_out, ref_info, calls = reference_le
+    run must drop and write again; "inside_a_chunk": right after a checkpoint written between
+    two segments of a chunk (the box servo's sigma_yy readings so far carry over)."""
+    ref_out, ref_info, calls, checkpoints = reference_le
     in_phase = [k + 1 for k, (ph, _) in enumerate(calls) if ph == phase]
-    kill_after = len(calls) - 1 if phase == "last" else random.Random(8).choice(in_phase)
-    out, info, rewritten = _kill_and_resume(tmp_path, TINY_LE, kill_after)
+    if phase == "inside_a_chunk":
+        kill_after = _mid_chunk_kill(checkpoints, 8)
+    else:
+        kill_after = len(calls) - 1 if phase == "last" else random.Random(8).choice(in_phase)
+    out, info, rewritten, pending = _kill_and_resume(tmp_path, TINY_LE, kill_after)
     assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
     assert info["restarts"] == 1
     for key in ("steady", "pressure_error", "steady_strain", "steady_time", "gap", "top_speed",
@@ -134,22 +160,25 @@ def test_sigkilled_lees_edwards_run_resumes_bit_identically(tmp_path, reference_
         assert info[key] == ref_info[key], key
     if phase == "last":
         assert rewritten >= 1
+    if phase == "inside_a_chunk":
+        assert pending is not None and pending["cell"]["samples"]
     assert not (out / "checkpoints").exists()  # complete: the checkpoints are gone
 
 
 def test_sigkilled_plane_shear_run_resumes_bit_identically(tmp_path, reference_plane):
-    """Plate servo state, rigid-group force accumulators and the compaction -> shear servo
-    switch all survive a restart."""
-    ref_out, ref_info, calls = reference_plane
-    kill_after = random.Random(9).randrange(25, len(calls) - 1)
-    out, info, _ = _kill_and_resume(tmp_path, TINY_PLANE, kill_after)
+    """Plate servo state, rigid-group force accumulators (inside a chunk) and the compaction ->
+    shear servo switch all survive a restart."""
+    ref_out, ref_info, calls, checkpoints = reference_plane
+    kill_after = _mid_chunk_kill(checkpoints, 9)
+    out, info, _, pending = _kill_and_resume(tmp_path, TINY_PLANE, kill_after)
+    assert pending is not None
     assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
     assert info["pressure_error"] == ref_info["pressure_error"]
     assert info["plate_friction"] == ref_info["plate_friction"]
 
 
 def test_truncated_newest_checkpoint_falls_back_and_still_matches(tmp_path, reference_le):
-    ref_out, _, calls = reference_le
+    ref_out, _, calls, _ = reference_le
     config = _config(tmp_path, TINY_LE)
     out = tmp_path / "run"
     subprocess.run([sys.executable, "-c", DRIVER, str(config), str(out), str(len(calls) - 1)],
@@ -172,7 +201,7 @@ def _granmix(*args):
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_signal_writes_a_checkpoint_exits_128_plus_n_and_resume_finishes(tmp_path, reference_le,
                                                                          signum):
-    ref_out, _, _ = reference_le
+    ref_out, _, _, _ = reference_le
     config = _config(tmp_path, {**TINY_LE, "checkpoint": {"every_minutes": 60.0}})
     out = tmp_path / "run"
     proc = subprocess.Popen(_granmix("run", str(config), "--out", str(out), "--threads", "1",
@@ -206,7 +235,7 @@ def test_signal_writes_a_checkpoint_exits_128_plus_n_and_resume_finishes(tmp_pat
 
 
 def test_resume_refuses_another_config_and_an_empty_folder(tmp_path, reference_le):
-    _, _, calls = reference_le
+    _, _, calls, _ = reference_le
     with pytest.raises(InputError, match="valid checkpoint"):
         run_experiment(RunConfig.model_validate(TINY_LE), tmp_path / "empty", resume=True,
                        quiet=True)
@@ -254,7 +283,7 @@ def test_full_disk_and_read_only_folder_fail_cleanly(small_tmpfs):
 def test_sigkill_at_random_wall_times_then_resume_is_exact(tmp_path, reference_le):
     """kill -9 from outside at seeded random moments (inside a numba kernel, a checkpoint
     write, a snapshot write, the resume itself): every resume ends bit-identical."""
-    ref_out, _, _ = reference_le
+    ref_out, _, _, _ = reference_le
     config = _config(tmp_path, {**TINY_LE, "checkpoint": {"every_steps": 1500}})
     rng = random.Random(88)
     for trial in range(12):

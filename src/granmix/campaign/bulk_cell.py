@@ -69,10 +69,35 @@ class BulkCell:
 
     def run_chunk(self, n_steps: int) -> dict:
         """Run; the chunk mean of the servo's measured sigma_yy [Pa] (no plate: shear NaN)."""
-        samples = []
+        self.begin_chunk(n_steps)
+        self.advance(n_steps)
+        return self.end_chunk()
+
+    # A chunk in parts (checkpoints inside long chunks): begin, advance(k) by segment(n)
+    # steps at most, end. Parts are whole multiples of the sampling interval, so sigma_yy is
+    # read after the same steps as in one run(n) call; the readings so far are chunk_state().
+    def begin_chunk(self, n_steps: int) -> None:
+        self._samples: list[float] = []
+        self._every = max(1, n_steps // SERVO_SAMPLES_PER_CHUNK)
+
+    def segment(self, n_steps: int, at_most: int) -> int:
         every = max(1, n_steps // SERVO_SAMPLES_PER_CHUNK)
-        self.simulation.run(n_steps, callback=lambda s: samples.append(s.sigma_yy), every=every)
-        return {"normal_stress": float(np.mean(samples)), "shear_stress": float("nan")}
+        return every * max(1, at_most // every)
+
+    def advance(self, n_steps: int) -> None:
+        self.simulation.run(n_steps, callback=lambda s: self._samples.append(s.sigma_yy),
+                            every=self._every)
+
+    def end_chunk(self) -> dict:
+        return {"normal_stress": float(np.mean(self._samples)), "shear_stress": float("nan")}
+
+    def chunk_state(self) -> dict:
+        return {"samples": list(self._samples)}
+
+    def load_chunk_state(self, n_steps: int, state: dict) -> None:
+        """Continue a chunk begun before a checkpoint with its sigma_yy readings so far."""
+        self.begin_chunk(n_steps)
+        self._samples = [float(x) for x in state["samples"]]
 
     def steady_series(self, stress: dict) -> dict:
         """Besides the box height: the grains' velocity fluctuation about the affine profile."""

@@ -171,11 +171,31 @@ class Cell:
 
     def run_chunk(self, n_steps: int) -> dict:
         """Run; chunk means of the plate's normal and shear stress [Pa] (grains on the plate)."""
-        sim = self.simulation
-        sim.group_mean_force("top", reset=True)
-        sim.run(n_steps)
-        force = sim.group_mean_force("top", reset=True)
+        self.begin_chunk(n_steps)
+        self.advance(n_steps)
+        return self.end_chunk()
+
+    # A chunk in parts (checkpoints inside long chunks): begin, advance(k) any number of times
+    # by segment(n) steps at most, end. The running force sum is the engine's group
+    # accumulator, part of its exported state, so chunk_state() has nothing to add.
+    def begin_chunk(self, n_steps: int) -> None:
+        self.simulation.group_mean_force("top", reset=True)
+
+    def segment(self, n_steps: int, at_most: int) -> int:
+        return at_most
+
+    def advance(self, n_steps: int) -> None:
+        self.simulation.run(n_steps)
+
+    def end_chunk(self) -> dict:
+        force = self.simulation.group_mean_force("top", reset=True)
         return {"normal_stress": force[1] / self.area, "shear_stress": abs(force[0]) / self.area}
+
+    def chunk_state(self) -> dict:
+        return {}
+
+    def load_chunk_state(self, n_steps: int, state: dict) -> None:
+        """Continue a chunk begun before a checkpoint (its sums came back with the engine)."""
 
     def steady_series(self, stress: dict) -> dict:
         """Besides the gap: the plate's shear stress and the bed's mean x velocity (V/2 for a

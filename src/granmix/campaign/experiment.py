@@ -33,6 +33,7 @@ count). Granularity: a checkpoint or a signal waits for the end of the current c
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import platform
@@ -85,6 +86,11 @@ PROGRESS_FIELDS = ("phase", "chunk", "V", "V_target", "gap", "strain", "history"
                    "wall_time", "restarts")
 COMPACTION_CHUNKS = 20
 RAMP_CHUNKS = 10
+#: Longest engine run call inside a chunk [steps]: between two, the run may checkpoint or stop
+#: (a signal waits at most this long). Splitting a run does not change positions, velocities or
+#: forces (tests/campaign/test_checkpoint_files.py); sim.time, a sum of steps x dt per engine
+#: call, can differ in its last bit, which is why the split is the same in every run.
+SEGMENT_STEPS = 1000
 
 
 class ShearRun:
@@ -118,6 +124,11 @@ class ShearRun:
         self.sampling_steps, self.sampling_wall, self.wall_time = 0, 0.0, 0.0
         self.restarts = 0
         self.writer: SnapshotWriter | None = None
+        # A chunk cut by a checkpoint: {"n": steps, "done": steps, "cell": cell.chunk_state()}
+        self.pending: dict | None = None
+        self.pause = None  # called between the segments of a chunk (checkpoint, stop)
+        self.segment_steps = SEGMENT_STEPS
+        self._at_step_start: dict = {}
 
     @property
     def sim(self):
@@ -129,11 +140,20 @@ class ShearRun:
         return "compaction" if self.phase == "compaction" else "shear"
 
     def progress_state(self) -> dict:
-        return {k: getattr(self, k) for k in PROGRESS_FIELDS}
+        return copy.deepcopy({k: getattr(self, k) for k in PROGRESS_FIELDS})
+
+    def checkpoint_state(self) -> dict:
+        """The progress to store now: between steps, the current one; inside a chunk, the one
+        at the start of the step plus the chunk's own progress (the step is re-entered on
+        resume and continues the chunk where it was cut)."""
+        if self.pending is not None:
+            return {**self._at_step_start, "pending": copy.deepcopy(self.pending)}
+        return {**self.progress_state(), "pending": None}
 
     def load_progress(self, state: dict) -> None:
         for k in PROGRESS_FIELDS:
             setattr(self, k, state[k])
+        self.pending = state.get("pending")
 
     # ------------------------------------------------------------------ helpers
     def steps_for_time(self, t: float) -> int:
@@ -149,8 +169,28 @@ class ShearRun:
         return self.steps_for_time(strain / rate)
 
     def _chunk(self, n_steps: int, phase: str) -> dict:
-        """Run n_steps; return the chunk-mean stresses on the cell's boundary [Pa]."""
-        stress = self.cell.run_chunk(n_steps)
+        """Run n_steps in segments (``pause()`` between them); return the chunk-mean stresses
+        on the cell's boundary [Pa]."""
+        cell = self.cell
+        if self.pending is not None:  # resumed inside this chunk
+            if self.pending["n"] != n_steps:
+                raise GranmixError(f"resume: the checkpoint's chunk has {self.pending['n']} "
+                                   f"steps, the protocol now asks for {n_steps}")
+            done = int(self.pending["done"])
+            cell.load_chunk_state(n_steps, self.pending["cell"])
+        else:
+            done = 0
+            cell.begin_chunk(n_steps)
+        segment = cell.segment(n_steps, self.segment_steps)
+        while done < n_steps:
+            part = min(segment, n_steps - done)
+            cell.advance(part)
+            done += part
+            if done < n_steps and self.pause is not None:
+                self.pending = {"n": n_steps, "done": done, "cell": cell.chunk_state()}
+                self.pause()
+        self.pending = None
+        stress = cell.end_chunk()
         self.gap = self.cell.gap()
         self.strain += self.shear_rate() * n_steps * self.sim.dt
         self.progress.update(phase, self.strain, stress["normal_stress"] / self.P - 1.0,
@@ -168,6 +208,7 @@ class ShearRun:
     def step(self, open_writer) -> None:
         """Advance the protocol by one chunk or one phase change; ``open_writer(mode)`` gives
         the snapshot writer when sampling starts."""
+        self._at_step_start = self.progress_state()
         getattr(self, f"_step_{self.phase}")(open_writer)
 
     def _step_compaction(self, _):
@@ -185,7 +226,8 @@ class ShearRun:
         ramp = self.cfg.protocol.ramp_strain
         self.chunk += 1
         self.V = self.V_target * self.chunk / RAMP_CHUNKS
-        self.cell.set_drive(self.V)
+        if self.pending is None:  # resumed inside the chunk: the drive is in the engine state
+            self.cell.set_drive(self.V)
         if ramp > 0:
             self._chunk(self.steps_for_strain(ramp / RAMP_CHUNKS), "ramp")
         if self.chunk == RAMP_CHUNKS:
@@ -296,7 +338,7 @@ class _Checkpointer:
         run.wall_time = self.elapsed()
         self.sequence += 1
         path = write_checkpoint(self.folder, self.sequence, run.sim.export_state(),
-                                {"servo_phase": run.servo_phase, **run.progress_state()},
+                                {"servo_phase": run.servo_phase, **run.checkpoint_state()},
                                 self.cfg.resolved(), keep=self.cfg.checkpoint.keep)
         self.schedule.mark(run.sim.step_count)
         return path
@@ -336,7 +378,8 @@ def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out:
     def open_writer(mode):
         return SnapshotWriter(out / SNAPSHOTS, attrs if mode == "w" else None, mode=mode)
 
-    while run.phase != "done":
+    def pause():
+        """A safe point (between steps, or between the segments of a chunk)."""
         if stop.signum is not None:
             path = checkpointer.write()
             run.close_writer()
@@ -344,9 +387,17 @@ def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out:
             raise RunInterrupted(stop.signum, (
                 f"{name}: stopped at step {run.sim.step_count} ({run.phase}) after writing "
                 f"{path}; continue with: granmix run CONFIG --out {out} --resume"))
-        run.step(open_writer)
         if checkpointer.schedule.due(run.sim.step_count):
             checkpointer.write()
+
+    # Fixed, not from the checkpoint cadence: the split leaves the trajectory alone but adds
+    # dt's to sim.time in other groupings (last-bit differences of the clock), so it must be the
+    # same in every session of a run.
+    run.segment_steps = SEGMENT_STEPS
+    run.pause = pause
+    while run.phase != "done":
+        pause()
+        run.step(open_writer)
 
 
 def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None = None,
