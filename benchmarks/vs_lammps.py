@@ -175,7 +175,8 @@ def _line(r: dict) -> str:
     extra = ""
     if r["engine"] == "granmix":
         extra = " ".join(f"{k}={100 * r[k]:.0f}%" for k in
-                         ("forces_fraction", "integrate_fraction", "neighbour_fraction") if k in r)
+                         ("forces_fraction", "integrate_fraction", "neighbour_fraction",
+                          "other_fraction") if k in r)
         extra += f" mem={r['bytes_per_particle']:.0f}B/particle rebuilds={r['rebuilds']}"
     else:
         extra = " ".join(f"{k}={v:.0f}%" for k, v in r["breakdown_percent"].items())

@@ -267,10 +267,22 @@ def array_bytes(obj, _seen=None) -> int:
     return array_bytes(fields, seen) if isinstance(fields, dict) else 0
 
 
-def kernel_split(sim, steps: int = 500) -> dict[str, float]:
+def kernel_split(sim, steps: int = 500, blocks: int = 5) -> dict[str, float]:
     """Seconds per step of the force kernel and of the integrator, each timed alone on a copy
-    of ``sim`` (engine internals: returns {} if they changed)."""
+    of ``sim``, fastest of ``blocks`` blocks of ``steps // blocks`` calls (engine internals:
+    returns {} if they changed)."""
     import time
+
+    def fastest(call) -> float:
+        call()
+        per = max(1, steps // blocks)
+        best = math.inf
+        for _ in range(blocks):
+            t0 = time.perf_counter()
+            for _ in range(per):
+                call()
+            best = min(best, (time.perf_counter() - t0) / per)
+        return best
 
     try:
         from granmix.engine.integrate import integrate
@@ -279,20 +291,12 @@ def kernel_split(sim, steps: int = 500) -> dict[str, float]:
         copy = type(sim).from_state(sim.export_state(), _copy_boundary(sim.boundary), sim.law,
                                     threads=sim.threads)
         args = copy._kernel_args()
-        forces_now(copy.chunks, *args)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            forces_now(copy.chunks, *args)
-        t_force = (time.perf_counter() - t0) / steps
+        t_force = fastest(lambda: forces_now(copy.chunks, *args))
         tail = (copy.fbuf, copy.tbuf, copy.mass, copy.inv_mass, copy.inv_inertia, copy.gravity,
                 copy.boundary.params, copy.x0, copy.report)
         head = (copy.threads, True, 1.0, True, copy.dt, copy.x, copy.v, copy.w, copy.f,
                 copy.torque)
-        integrate(*head, *tail)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            integrate(*head, *tail)
-        t_int = (time.perf_counter() - t0) / steps
+        t_int = fastest(lambda: integrate(*head, *tail))
     except Exception:  # noqa: BLE001 - a diagnostic only; the benchmark goes on without it
         return {}
     return {"forces_s_per_step": t_force, "integrate_s_per_step": t_int}
@@ -333,7 +337,7 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
     n = len(data)
     timings = dict(sim.timings)
     total = sum(walls)
-    split = kernel_split(sim)
+    split = kernel_split(sim, steps=max(200, int(4e6 // n)))  # ~0.2 s per kernel
     lo, hi = sim.boundary.lo, sim.boundary.hi
     out = {
         "engine": "granmix", "n": n, "threads": threads, "integrator": integrator,
@@ -356,6 +360,8 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
         for key, name in (("forces_s_per_step", "forces"), ("integrate_s_per_step", "integrate")):
             out[f"{name}_fraction"] = (1.0 - out["neighbour_fraction"]) * share * (
                 split[key] / kernels)
+        out["other_fraction"] = 1.0 - out["neighbour_fraction"] - out["forces_fraction"] - out[
+            "integrate_fraction"]  # loop overhead, offset, checks, and waiting on a busy machine
         out.update(split)
     tracemalloc.start()
     sim.run(min(steps, 2000))
