@@ -307,3 +307,28 @@ def test_sigkill_at_random_wall_times_then_resume_is_exact(tmp_path, reference_l
         run_experiment(RunConfig.model_validate(TINY_LE), out, threads=1, quiet=True,
                        resume=True)
         assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
+
+
+def test_checkpoint_of_another_engine_layout_falls_back(tmp_path, reference_le):
+    """A checkpoint whose arrays do not fit this engine (another granmix version, or a bug)
+    is refused with its path and the previous one used."""
+    import h5py
+
+    ref_out, _, calls, _ = reference_le
+    config = _config(tmp_path, TINY_LE)
+    out = tmp_path / "run"
+    subprocess.run([sys.executable, "-c", DRIVER, str(config), str(out), str(len(calls) - 1)],
+                   capture_output=True, timeout=120)
+    newest = checkpoint_paths(out / "checkpoints")[-1][1]
+    ckpt = read_checkpoint(newest)
+    engine = dict(ckpt.engine, x=ckpt.engine["x"][:-1])  # one particle short
+    newest.unlink()
+    from granmix.campaign.checkpoint import write_checkpoint
+
+    write_checkpoint(out / "checkpoints", ckpt.sequence, engine, ckpt.protocol, ckpt.config)
+    with h5py.File(newest, "r") as fh:  # a valid file: only the content does not fit
+        assert fh.attrs["format"] == "granmix-checkpoint"
+    with pytest.warns(RuntimeWarning, match="does not fit this run"):
+        run_experiment(RunConfig.model_validate(TINY_LE), out, threads=1, quiet=True,
+                       resume=True)
+    assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")

@@ -40,6 +40,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from granmix import __version__
 from granmix.core.errors import GranmixError, InputError
 from granmix.snapshots import OutputPathError, SnapshotWriter, open_snapshots
 from granmix.snapshots.atomic import describe_os_error, free_bytes
@@ -77,6 +78,7 @@ class Checkpoint:
     engine: dict
     protocol: dict
     config: dict
+    version: str = "unknown"  # of granmix that wrote it
 
 
 def _digest(engine: dict, protocol_json: str, config_json: str) -> str:
@@ -156,6 +158,7 @@ def write_checkpoint(folder, sequence: int, engine: dict, protocol: dict, config
             fh.attrs["format"] = FORMAT_NAME
             fh.attrs["version"] = FORMAT_VERSION
             fh.attrs["sequence"] = np.int64(sequence)
+            fh.attrs["granmix_version"] = __version__
             fh.attrs["protocol"] = protocol_json
             fh.attrs["config"] = config_json
             fh.attrs["sha256"] = _digest(engine, protocol_json, config_json)
@@ -248,13 +251,15 @@ def read_checkpoint(path) -> Checkpoint:
             config_json = _text(fh.attrs["config"])
             stored = _text(fh.attrs["sha256"])
             sequence = int(fh.attrs["sequence"])
+            written_by = _text(fh.attrs.get("granmix_version", "unknown"))
     except CheckpointFormatError:
         raise
     except (KeyError, ValueError, TypeError, OSError, RuntimeError) as exc:
         raise CheckpointFormatError(path, f"is damaged ({str(exc).splitlines()[0]})") from None
     if _digest(engine, protocol_json, config_json) != stored:
         raise CheckpointFormatError(path, "is damaged (its content does not match its digest)")
-    return Checkpoint(path, sequence, engine, json.loads(protocol_json), json.loads(config_json))
+    return Checkpoint(path, sequence, engine, json.loads(protocol_json), json.loads(config_json),
+                      written_by)
 
 
 def newest_valid_checkpoint(folder, accept=None) -> Checkpoint:

@@ -52,6 +52,7 @@ from granmix.campaign.checkpoint import (
     FOLDER as CHECKPOINTS,
 )
 from granmix.campaign.checkpoint import (
+    CheckpointFormatError,
     CheckpointSchedule,
     RunInterrupted,
     StopSignals,
@@ -345,17 +346,33 @@ class _Checkpointer:
 
 
 def _resume(cfg: RunConfig, out: Path, run: ShearRun, threads: int | None) -> int:
-    """Load the newest usable checkpoint into ``run``; returns its sequence number."""
+    """Load the newest usable checkpoint into ``run``; returns its sequence number.
+
+    Usable: intact, of this config (the checkpoint cadence and thread count may change),
+    loadable into this version's engine, and matching the snapshot file (which is then cut
+    back to the snapshots the checkpoint counted). Each one refused is warned about and the
+    previous one tried.
+    """
     snapshots = out / SNAPSHOTS
     mine = _comparable(cfg.resolved())
 
     def accept(ckpt):
-        if _comparable(ckpt.config) != mine:
-            keys = sorted(k for k in set(mine) | set(_comparable(ckpt.config))
-                          if mine.get(k) != _comparable(ckpt.config).get(k))
+        theirs = _comparable(ckpt.config)
+        if theirs != mine:
+            keys = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
             raise InputError("--resume", str(ckpt.path), f"a checkpoint of this config "
                                                          f"(differs in {keys})")
-        truncate_snapshots(snapshots, int(ckpt.protocol["n_written"]))
+        saved = int(ckpt.engine["threads"])
+        protocol = dict(ckpt.protocol)
+        try:
+            run.cell.restore_simulation(ckpt.engine, protocol.pop("servo_phase"),
+                                        threads or saved)
+            run.load_progress(protocol)
+        except (KeyError, ValueError) as exc:  # written by another version of granmix
+            raise CheckpointFormatError(ckpt.path, f"does not fit this run ({exc!r}; written "
+                                                   f"by granmix {ckpt.version})") from None
+        # last: it changes the snapshot file
+        truncate_snapshots(snapshots, int(protocol["n_written"]))
 
     discard_temporaries(out / CHECKPOINTS)
     ckpt = newest_valid_checkpoint(out / CHECKPOINTS, accept)
@@ -364,9 +381,6 @@ def _resume(cfg: RunConfig, out: Path, run: ShearRun, threads: int | None) -> in
         warnings.warn(f"resuming with {threads} threads, the checkpoint ran with {saved}: the "
                       "continuation is not bit-identical to an uninterrupted run",
                       RuntimeWarning, stacklevel=3)
-    protocol = dict(ckpt.protocol)
-    run.cell.restore_simulation(ckpt.engine, protocol.pop("servo_phase"), threads or saved)
-    run.load_progress(protocol)
     run.restarts += 1
     return ckpt.sequence
 
