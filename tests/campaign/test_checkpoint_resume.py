@@ -332,3 +332,35 @@ def test_checkpoint_of_another_engine_layout_falls_back(tmp_path, reference_le):
         run_experiment(RunConfig.model_validate(TINY_LE), out, threads=1, quiet=True,
                        resume=True)
     assert_same_snapshots(ref_out / "snapshots.h5", out / "snapshots.h5")
+
+
+# Sends itself two SIGINTs while it opens its second checkpoint file (a user pressing Ctrl-C
+# twice): the second one must stop it at once, with no temporary file and exit code 130.
+DOUBLE_CTRL_C = """
+import os, signal, sys
+from granmix.campaign import checkpoint as ck
+from granmix.cli.app import main
+File, opened = ck.h5py.File, []
+def opening(*args, **kwargs):
+    opened.append(args[0])
+    if len(opened) == 2:
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGINT)
+    return File(*args, **kwargs)
+ck.h5py.File = opening
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_second_ctrl_c_stops_at_once_and_leaves_the_checkpoints_valid(tmp_path):
+    config = _config(tmp_path, TINY_LE)
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-c", DOUBLE_CTRL_C, "run", str(config), "--out",
+                           str(out), "--threads", "1", "--quiet"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert "interrupted again" in proc.stderr and "--resume" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    names = [p.name for p in (out / "checkpoints").iterdir()]
+    assert names == ["ckpt-000001.h5"]  # the first one; nothing half-written
+    read_checkpoint(out / "checkpoints" / names[0])

@@ -47,6 +47,12 @@ def run(
         # not typer.Exit: app.main() drops the code a command returns through click.
         typer.echo(str(exc).replace("CONFIG", str(config)), err=True)
         raise SystemExit(exc.exit_code) from None
+    except KeyboardInterrupt:
+        # A second Ctrl-C: stopped at once (typer would turn it into a silent exit code 0 here).
+        typer.echo(f"interrupted again: stopped at once, without writing a checkpoint; any "
+                   f"written before is intact: granmix run {config} --out {out} --resume",
+                   err=True)
+        raise SystemExit(130) from None
     if not quiet:
         typer.echo(f"wrote {Path(out) / 'snapshots.h5'} ({info['n_snapshots']} snapshots) and "
                    f"{Path(out) / 'run.json'}; pressure error {info['pressure_error']:.2%}, "
