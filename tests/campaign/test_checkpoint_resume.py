@@ -139,7 +139,12 @@ def _mid_chunk_kill(checkpoints, seed):
     return f"checkpoint:{random.Random(seed).choice(inside)}"
 
 
-@pytest.mark.parametrize("phase", ["compaction", "ramp", "transient", "sampling", "last",
+_SLOW = pytest.mark.slow  # the default suite keeps the three that cover the most
+
+
+@pytest.mark.parametrize("phase", [pytest.param("compaction", marks=_SLOW),
+                                   pytest.param("ramp", marks=_SLOW), "transient",
+                                   pytest.param("sampling", marks=_SLOW), "last",
                                    "inside_a_chunk"])
 def test_sigkilled_lees_edwards_run_resumes_bit_identically(tmp_path, reference_le, phase):
     """Killed after a seeded random protocol step of each phase; "last": after the last
