@@ -381,11 +381,12 @@ def _threading_layer() -> str:
 
 # --------------------------------------------------------------------------- the benchmark
 def preshear(data: LammpsData, strain: float, problem: ShearLE = ShearLE(),
-             threads: int | None = None) -> LammpsData:
-    """``data`` sheared by granmix for ``strain`` strain units; returns the final state."""
-    import numba
+             threads: int = 1) -> LammpsData:
+    """``data`` sheared by granmix for ``strain`` strain units; returns the final state.
 
-    sim = make_simulation(data, problem, threads=threads or numba.get_num_threads())
+    One thread by default: on a machine loaded by other work, two OpenMP threads can run 10x
+    slower than one (see benchmarks/README.md)."""
+    sim = make_simulation(data, problem, threads=threads)
     sim.run(int(math.ceil(strain * problem.steps_per_strain)))
     return from_frame(sim.frame(), comment=f"{data.comment} | sheared {strain} by granmix")
 
