@@ -288,6 +288,53 @@ def newest_valid_checkpoint(folder, accept=None) -> Checkpoint:
                                               f"{detail}")
 
 
+def comparable_config(config: dict) -> dict:
+    """A resolved run config without what may change on resume (checkpoint cadence, threads)."""
+    config = json.loads(json.dumps(config))
+    config.pop("checkpoint", None)
+    config.get("engine", {}).pop("threads", None)
+    return config
+
+
+def resume_run(run, config: dict, folder, snapshots, threads: int | None) -> int:
+    """Load the newest usable checkpoint of ``folder`` into ``run`` (a
+    :class:`granmix.campaign.experiment.ShearRun` of the resolved ``config``); returns its
+    sequence number.
+
+    Usable: intact, of this config (the checkpoint cadence and thread count may change),
+    loadable into this version's engine, and matching the snapshot file, which is then cut
+    back to the snapshots the checkpoint counted. Each one refused is warned about and the
+    previous one tried.
+    """
+    mine = comparable_config(config)
+
+    def accept(ckpt):
+        theirs = comparable_config(ckpt.config)
+        if theirs != mine:
+            keys = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+            raise InputError("--resume", str(ckpt.path), f"a checkpoint of this config "
+                                                         f"(differs in {keys})")
+        protocol = dict(ckpt.protocol)
+        try:
+            run.cell.restore_simulation(ckpt.engine, protocol.pop("servo_phase"),
+                                        threads or int(ckpt.engine["threads"]))
+            run.load_progress(protocol)
+        except (KeyError, ValueError) as exc:  # written by another version of granmix
+            raise CheckpointFormatError(ckpt.path, f"does not fit this run ({exc!r}; written "
+                                                   f"by granmix {ckpt.version})") from None
+        truncate_snapshots(snapshots, int(protocol["n_written"]))  # last: changes the file
+
+    discard_temporaries(folder)
+    ckpt = newest_valid_checkpoint(folder, accept)
+    saved = int(ckpt.engine["threads"])
+    if threads is not None and threads != saved:
+        warnings.warn(f"resuming with {threads} threads, the checkpoint ran with {saved}: the "
+                      "continuation is not bit-identical to an uninterrupted run",
+                      RuntimeWarning, stacklevel=3)
+    run.restarts += 1
+    return ckpt.sequence
+
+
 # ---------------------------------------------------------------------- when to checkpoint
 class CheckpointSchedule:
     """Due every ``every_steps`` time steps or ``every_minutes`` of wall time (either None)."""

@@ -22,13 +22,14 @@ V comes from ``state.top_speed`` or from the target inertial number:
 V = I H sqrt(P / rho_s) / D43 with H the plate gap after compaction.
 
 Nothing lost (issue 8): the protocol advances in steps of one chunk (20 for compaction, 10 for
-the ramp, then transient and sampling chunks) or one phase change. After any step, when
-``checkpoint.every_steps`` time steps or ``checkpoint.every_minutes`` have passed, the run
-writes a checkpoint (:mod:`granmix.campaign.checkpoint`: engine state + protocol progress).
-Checkpoints sit only on boundaries the protocol has anyway and only read the state, so a run
-with checkpoints follows the same trajectory as one without; ``resume=True`` reloads the newest
-valid one, drops any snapshot written after it, and continues bit-identically (same thread
-count). Granularity: a checkpoint or a signal waits for the end of the current chunk.
+the ramp, then transient and sampling chunks) or one phase change, and a chunk runs in engine
+calls of at most SEGMENT_STEPS steps. Between two calls, when ``checkpoint.every_steps`` time
+steps or ``checkpoint.every_minutes`` have passed, the run writes a checkpoint
+(:mod:`granmix.campaign.checkpoint`: engine state, protocol progress and, inside a chunk, the
+chunk's own progress); on SIGINT/SIGTERM it writes one and stops. A checkpoint only reads the
+state, so a run with checkpoints follows the same trajectory as one without; ``resume=True``
+reloads the newest valid one, drops any snapshot written after it, and continues
+bit-identically (same thread count).
 """
 
 from __future__ import annotations
@@ -40,7 +41,6 @@ import platform
 import shutil
 import signal
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -52,14 +52,11 @@ from granmix.campaign.checkpoint import (
     FOLDER as CHECKPOINTS,
 )
 from granmix.campaign.checkpoint import (
-    CheckpointFormatError,
     CheckpointSchedule,
     RunInterrupted,
     StopSignals,
     checkpoint_paths,
-    discard_temporaries,
-    newest_valid_checkpoint,
-    truncate_snapshots,
+    resume_run,
     write_checkpoint,
 )
 from granmix.campaign.progress import RunProgress
@@ -312,14 +309,6 @@ def _check_output(out: Path, force: bool, resume: bool) -> None:
                                             "over)")
 
 
-def _comparable(config: dict) -> dict:
-    """The resolved config without what may change on resume (checkpoint cadence, threads)."""
-    config = json.loads(json.dumps(config))
-    config.pop("checkpoint", None)
-    config.get("engine", {}).pop("threads", None)
-    return config
-
-
 class _Checkpointer:
     """Writes the run's checkpoints (see :mod:`granmix.campaign.checkpoint`)."""
 
@@ -343,46 +332,6 @@ class _Checkpointer:
                                 self.cfg.resolved(), keep=self.cfg.checkpoint.keep)
         self.schedule.mark(run.sim.step_count)
         return path
-
-
-def _resume(cfg: RunConfig, out: Path, run: ShearRun, threads: int | None) -> int:
-    """Load the newest usable checkpoint into ``run``; returns its sequence number.
-
-    Usable: intact, of this config (the checkpoint cadence and thread count may change),
-    loadable into this version's engine, and matching the snapshot file (which is then cut
-    back to the snapshots the checkpoint counted). Each one refused is warned about and the
-    previous one tried.
-    """
-    snapshots = out / SNAPSHOTS
-    mine = _comparable(cfg.resolved())
-
-    def accept(ckpt):
-        theirs = _comparable(ckpt.config)
-        if theirs != mine:
-            keys = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
-            raise InputError("--resume", str(ckpt.path), f"a checkpoint of this config "
-                                                         f"(differs in {keys})")
-        saved = int(ckpt.engine["threads"])
-        protocol = dict(ckpt.protocol)
-        try:
-            run.cell.restore_simulation(ckpt.engine, protocol.pop("servo_phase"),
-                                        threads or saved)
-            run.load_progress(protocol)
-        except (KeyError, ValueError) as exc:  # written by another version of granmix
-            raise CheckpointFormatError(ckpt.path, f"does not fit this run ({exc!r}; written "
-                                                   f"by granmix {ckpt.version})") from None
-        # last: it changes the snapshot file
-        truncate_snapshots(snapshots, int(protocol["n_written"]))
-
-    discard_temporaries(out / CHECKPOINTS)
-    ckpt = newest_valid_checkpoint(out / CHECKPOINTS, accept)
-    saved = int(ckpt.engine["threads"])
-    if threads is not None and threads != saved:
-        warnings.warn(f"resuming with {threads} threads, the checkpoint ran with {saved}: the "
-                      "continuation is not bit-identical to an uninterrupted run",
-                      RuntimeWarning, stacklevel=3)
-    run.restarts += 1
-    return ckpt.sequence
 
 
 def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out: Path) -> None:
@@ -421,8 +370,9 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
 
     Checkpoints go to ``out/checkpoints`` (``cfg.checkpoint``); ``resume=True`` continues from
     the newest valid one (bit-identical snapshots for the same thread count). With
-    ``handle_signals`` (main thread only), SIGINT/SIGTERM write a checkpoint at the next chunk
-    boundary, close the snapshot file and raise :class:`RunInterrupted`. The checkpoints are
+    ``handle_signals`` (main thread only), SIGINT/SIGTERM write a checkpoint at the next safe
+    point (at most SEGMENT_STEPS steps away), close the snapshot file and raise
+    :class:`RunInterrupted`. The checkpoints are
     deleted once run.json (written last, atomically) marks the run complete.
     """
     out = ensure_writable_dir(Path(out))
@@ -434,7 +384,8 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
         run = ShearRun(cfg, cell, progress)
         (out / "run.json").unlink(missing_ok=True)
         if resume:
-            sequence = _resume(cfg, out, run, threads)
+            sequence = resume_run(run, cfg.resolved(), out / CHECKPOINTS, out / SNAPSHOTS,
+                                  threads)
         else:
             shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
             (out / SNAPSHOTS).unlink(missing_ok=True)
