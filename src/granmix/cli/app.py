@@ -46,7 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app; print expected errors as one line each, exit code 2."""
     _register()
     try:
-        app(args=argv, standalone_mode=False)
+        # Without standalone mode click returns the command's value, and an interrupted
+        # command (Ctrl-C) returns its exit code (130): keep it.
+        rv = app(args=argv, standalone_mode=False)
+        if isinstance(rv, int) and not isinstance(rv, bool):
+            return rv
     except GranmixError as exc:
         for line in str(exc).splitlines():
             err_console.print(f"error: {line}", markup=False)
