@@ -10,7 +10,8 @@ writes the result JSON; snapshots are ``write_dump`` text files the parent proce
 Constant pressure. ``fix deform/pressure`` with ``remap v`` is broken in the PyPI build
 (LAMMPS 22 Jul 2025: the y rate is read in the wrong units and the box blows up), so the driver
 closes the loop itself, in short segments of ``segment_steps`` steps: during a segment one
-``fix deform 1 y vel Vy xy erate gammadot remap v`` moves the box height at the constant speed
+``fix deform 1 y vel Vy xy erate gammadot remap v`` (``remap x`` while unsheared, i.e. affine
+compaction) moves the box height at the constant speed
 Vy = Ly d ln Ly / dt asked for by the previous segment's mean sigma_yy, through the same
 Berendsen law as granmix's :class:`granmix.engine.BoxServo`:
 ``d ln Ly / dt = (sigma_yy - P) / (modulus tau)`` with ``modulus = 10 P`` and ``tau = 50 t_c``.
@@ -88,12 +89,14 @@ class BulkDriver:
 
     def _deform(self, height_velocity: float) -> None:
         """One fix deform for both motions: y at ``height_velocity`` [m/s], xy at the shear
-        rate; ``remap v`` (Lees-Edwards: a grain crossing y gets the image's velocity)."""
+        rate. Sheared: ``remap v`` (Lees-Edwards: a grain crossing y gets the image's
+        velocity; the height change enters through the y boundary). Unsheared (compaction):
+        ``remap x``, the affine rescaling of the numba engine's servo (through the boundary
+        alone, a large loose box would compact as under a piston, densest at y = ylo)."""
         if self._deforming:
             self.lmp.command("unfix granmix_deform")
-        shear = f" xy erate {self.rate!r}" if self.rate > 0 else ""
-        self.lmp.command(f"fix granmix_deform all deform 1 y vel {height_velocity!r}{shear} "
-                         "remap v flip yes")
+        motion = f"xy erate {self.rate!r} remap v flip yes" if self.rate > 0 else "remap x"
+        self.lmp.command(f"fix granmix_deform all deform 1 y vel {height_velocity!r} {motion}")
         self._deforming = True
 
     def chunk(self, n_steps: int) -> dict:
