@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granmix.campaign.cell import _INTEGRATORS, contact_law
+from granmix.campaign.cell import _INTEGRATORS, CellCounts, contact_law
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.engine import Boundary, BoxServo, Simulation, State
@@ -24,7 +24,7 @@ SERVO_SAMPLES_PER_CHUNK = 50  # sigma_yy read this many times per chunk for its 
 
 
 @dataclass
-class BulkCell:
+class BulkCell(CellCounts):
     """The built Lees-Edwards system and what the protocol needs of it."""
 
     simulation: Simulation
@@ -32,19 +32,6 @@ class BulkCell:
     cfg: RunConfig
 
     area: float = 0.0  # no plates
-    n_frozen: int = 0
-
-    @property
-    def D43(self) -> float:
-        return self.mixture.D43
-
-    @property
-    def rho_s(self) -> float:
-        return self.mixture.rho_s
-
-    @property
-    def n_free(self) -> int:
-        return len(self.simulation.radius)
 
     def gap(self) -> float:
         """Box height Ly [m]."""

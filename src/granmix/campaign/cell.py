@@ -62,8 +62,28 @@ def contact_law(cfg: RunConfig, mixture: Mixture):
                                restitution=c.restitution)
 
 
+class CellCounts:
+    """What every cell tells the protocol about its grains (needs ``mixture``, ``simulation``)."""
+
+    @property
+    def D43(self) -> float:
+        return self.mixture.D43
+
+    @property
+    def rho_s(self) -> float:
+        return self.mixture.rho_s
+
+    @property
+    def n_free(self) -> int:
+        return int((~self.simulation.frozen).sum())
+
+    @property
+    def n_frozen(self) -> int:
+        return int(self.simulation.frozen.sum())
+
+
 @dataclass
-class Cell:
+class Cell(CellCounts):
     """The built system and what the protocol needs to know about it."""
 
     simulation: Simulation | None
@@ -132,21 +152,6 @@ class Cell:
             max_overlap_fraction=self.cfg.engine.max_overlap_fraction)
         return self.simulation
 
-    @property
-    def D43(self) -> float:
-        return self.mixture.D43
-
-    @property
-    def rho_s(self) -> float:
-        return self.mixture.rho_s
-
-    @property
-    def n_free(self) -> int:
-        return int((~self.simulation.frozen).sum())
-
-    @property
-    def n_frozen(self) -> int:
-        return int(self.simulation.frozen.sum())
 
     def _face_y(self, ids, all_ids, y) -> float:
         return float(y[np.isin(all_ids, ids)].mean())

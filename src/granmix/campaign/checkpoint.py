@@ -43,7 +43,7 @@ import numpy as np
 from granmix import __version__
 from granmix.core.errors import GranmixError, InputError
 from granmix.snapshots import OutputPathError, SnapshotWriter, open_snapshots
-from granmix.snapshots.atomic import describe_os_error, free_bytes
+from granmix.snapshots.atomic import describe_os_error, free_bytes, fsync_dir
 
 FORMAT_NAME = "granmix-checkpoint"
 FORMAT_VERSION = 1
@@ -177,7 +177,7 @@ def write_checkpoint(folder, sequence: int, engine: dict, protocol: dict, config
                 tmp.unlink()
             except OSError:
                 pass
-    _fsync_dir(folder)
+    fsync_dir(folder)
     for _, old in checkpoint_paths(folder)[:-keep]:
         try:
             old.unlink()
@@ -194,19 +194,6 @@ def discard_temporaries(folder) -> list[Path]:
     for p in found:
         p.unlink(missing_ok=True)
     return found
-
-
-def _fsync_dir(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def _text(value) -> str:

@@ -37,8 +37,9 @@ def describe_os_error(exc: OSError) -> str:
     return f"{reason} [{errno.errorcode.get(exc.errno, exc.errno)}]" if exc.errno else reason
 
 
-def _fsync_dir(folder: Path) -> None:
-    # Makes the rename durable; not every platform/file system allows opening a folder.
+def fsync_dir(folder: Path) -> None:
+    """fsync a folder so that a rename in it is durable (best effort)."""
+    # Not every platform or file system allows opening a folder.
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:
@@ -85,7 +86,7 @@ def atomic_open(path, mode: str = "w", encoding: str | None = "utf-8"):
                 os.unlink(tmp_name)
             except OSError:
                 pass
-    _fsync_dir(folder)
+    fsync_dir(folder)
 
 
 def atomic_write_bytes(path, data: bytes) -> Path:
