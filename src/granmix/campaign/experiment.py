@@ -375,6 +375,14 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
     :class:`RunInterrupted`. The checkpoints are
     deleted once run.json (written last, atomically) marks the run complete.
     """
+    if cfg.engine.backend == "lammps":
+        if resume:
+            raise InputError("--resume", True, "numba backend runs only (LAMMPS has no "
+                                                "granmix checkpoints)")
+        _check_output(ensure_writable_dir(Path(out)), force, resume)
+        from granmix.campaign.lammps_backend.run import run_lammps_experiment
+
+        return run_lammps_experiment(cfg, out, mpi=cfg.engine.mpi, label=label, quiet=quiet)
     out = ensure_writable_dir(Path(out))
     _check_output(out, force, resume)
     with StopSignals(handle_signals) as stop:  # a signal while building stops at step 0

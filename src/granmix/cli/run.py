@@ -21,6 +21,7 @@ def run(
                                 help="Continue from the newest valid checkpoint in DIR."),
     threads: int = typer.Option(None, "--threads", help="numba threads (default: all cores)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
+    mpi: int = typer.Option(None, "--mpi", help="MPI ranks for engine.backend = 'lammps'."),
 ):
     """Run one shear-cell experiment: DIR/snapshots.h5 and DIR/run.json.
 
@@ -39,6 +40,10 @@ def run(
     from granmix.config.run import load_run_config
 
     cfg = load_run_config(config)
+    if mpi is not None:
+        if mpi < 1:
+            raise InputError("--mpi", mpi, "an integer >= 1")
+        cfg.engine.mpi = mpi
     try:
         info = run_experiment(cfg, out, force=force, resume=resume, threads=threads,
                               quiet=quiet)
