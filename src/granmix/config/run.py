@@ -195,6 +195,9 @@ class RunConfig(_Section):
         if self.engine.backend == "lammps" and self.cell.kind != "lees_edwards":
             raise ValueError("engine.backend = 'lammps' runs the Lees-Edwards cell only "
                              "(cell.kind = 'lees_edwards')")
+        if self.engine.backend == "numba" and self.engine.mpi != 1:
+            raise ValueError("engine.mpi > 1 needs engine.backend = 'lammps' (the numba engine "
+                             "uses threads: engine.threads)")
         return self
 
     def resolved(self) -> dict:
