@@ -14,6 +14,7 @@ import shutil
 from pathlib import Path
 from typing import Literal
 
+from granmix.campaign.checkpoint import comparable_config
 from granmix.snapshots import open_snapshots
 from granmix.snapshots.atomic import atomic_write_json
 
@@ -39,7 +40,8 @@ def job_status(job_dir: Path, config: dict | None = None) -> JobStatus:
     summary = _read_json(job_dir / "summary.json")
     if run is None or not run.get("complete") or summary is None:
         return "corrupt"
-    if config is not None and run.get("config") != config:
+    if config is not None and comparable_config(run.get("config") or {}) != \
+            comparable_config(config):
         return "corrupt"
     if any(not isinstance(summary.get(k), dict) for k in MEASURES):
         return "corrupt"

@@ -66,7 +66,9 @@ class SweepSpec(BaseModel):
 
 
 def _config_hash(resolved: dict) -> str:
-    return hashlib.sha256(json.dumps(resolved, sort_keys=True).encode()).hexdigest()[:10]
+    """Short hash of what a job computes: the checkpoint cadence does not change the result."""
+    physics = {k: v for k, v in resolved.items() if k != "checkpoint"}
+    return hashlib.sha256(json.dumps(physics, sort_keys=True).encode()).hexdigest()[:10]
 
 
 class SweepConfig(BaseModel):
