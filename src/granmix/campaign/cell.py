@@ -55,8 +55,10 @@ def stiffness_diameter(cfg: RunConfig, mixture: Mixture) -> float:
 
 def contact_law(cfg: RunConfig, mixture: Mixture):
     c = cfg.engine.contact
+    # MEW_R > 0 switches MFIX's rolling resistance on (the engine's rolling slot).
     spec = ContactLaw(normal=c.normal, history=c.history, clamp_normal=c.clamp_normal,
-                      kt_factor=c.kt_factor, etat_factor=c.etat_factor, mew_r=c.mew_r)
+                      kt_factor=c.kt_factor, etat_factor=c.etat_factor, mew_r=c.mew_r,
+                      rolling="mfix" if c.mew_r > 0 else "none")
     k_n = normal_stiffness(cfg.state.pressure, stiffness_diameter(cfg, mixture), c.kappa)
     return compile_contact_law(spec, mixture, k_n, friction_rule=c.friction_rule,
                                restitution=c.restitution)

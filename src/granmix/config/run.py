@@ -195,6 +195,10 @@ class RunConfig(_Section):
         if self.engine.backend == "lammps" and self.cell.kind != "lees_edwards":
             raise ValueError("engine.backend = 'lammps' runs the Lees-Edwards cell only "
                              "(cell.kind = 'lees_edwards')")
+        if self.engine.contact.normal == "hertz":
+            raise ValueError("engine.contact.normal = 'hertz' is available from the Python API "
+                             "(granmix.engine.ContactLaw with youngs_modulus and an explicit dt), "
+                             "not yet from a run config")
         if self.engine.backend == "numba" and self.engine.mpi != 1:
             raise ValueError("engine.mpi > 1 needs engine.backend = 'lammps' (the numba engine "
                              "uses threads: engine.threads)")
