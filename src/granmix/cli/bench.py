@@ -26,7 +26,9 @@ def bench(
     from granmix.campaign.bench import run_bench
     from granmix.snapshots.atomic import atomic_write_json
 
+    # Generated states (500, dense, or 4000 without the shared file) cost minutes once: cache.
+    cache = Path.home() / ".cache" / "granmix" / "bench"
     result = run_bench(tuple(case), tuple(threads), steps=steps, repeats=repeats,
-                       console=Console())
+                       cache_dir=cache, console=Console())
     if json_out is not None:
         atomic_write_json(json_out, json.loads(json.dumps(result, default=str)))
