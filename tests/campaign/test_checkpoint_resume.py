@@ -4,7 +4,6 @@ checkpoint and a readable snapshot file; bad output folders fail cleanly (real D
 138-grain Lees-Edwards box and a 106-grain plane-shear cell, about a second each)."""
 
 import json
-import os
 import random
 import signal
 import subprocess
@@ -254,18 +253,9 @@ def test_resume_refuses_another_config_and_an_empty_folder(tmp_path, reference_l
 
 
 @pytest.fixture
-def small_tmpfs(tmp_path):
-    """A real 3 MB file system (needs root and mount rights; skipped otherwise)."""
-    mnt = tmp_path / "mnt"
-    mnt.mkdir()
-    if os.geteuid() != 0 or subprocess.run(
-            ["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(mnt)],
-            capture_output=True).returncode != 0:
-        pytest.skip("cannot mount a small tmpfs here")
-    try:
-        yield mnt
-    finally:
-        subprocess.run(["umount", str(mnt)], check=True)
+def small_tmpfs(mount_tmpfs):
+    """A real 3 MB file system (tests/conftest.py; skipped without root and mount rights)."""
+    return mount_tmpfs("3m")
 
 
 def test_full_disk_and_read_only_folder_fail_cleanly(small_tmpfs):

@@ -337,18 +337,9 @@ FILL_DISK = textwrap.dedent("""
 
 
 @pytest.fixture
-def small_tmpfs(tmp_path):
-    """A real 8 MB file system (needs root and mount rights; skipped otherwise)."""
-    mnt = tmp_path / "mnt"
-    mnt.mkdir()
-    if os.geteuid() != 0 or subprocess.run(
-            ["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(mnt)],
-            capture_output=True).returncode != 0:
-        pytest.skip("cannot mount a small tmpfs here")
-    try:
-        yield mnt
-    finally:
-        subprocess.run(["umount", str(mnt)], check=True)
+def small_tmpfs(mount_tmpfs):
+    """A real 8 MB file system (tests/conftest.py; skipped without root and mount rights)."""
+    return mount_tmpfs("8m")
 
 
 def test_real_disk_full_and_read_only_file_system(small_tmpfs, snap):
