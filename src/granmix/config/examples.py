@@ -47,8 +47,12 @@ dt_factor = 50.0                # dt = t_c / 50 (refused below 10)
 integrator = "symplectic_euler" # MFIX default; or "velocity_verlet"
 max_overlap_fraction = 0.05     # stop with a diagnosis if an overlap exceeds 5 % of d
 [engine.contact]
-normal = "hooke"                # linear spring-dashpot (MFIX); or "hertz"
+normal = "hooke"                # linear spring-dashpot (MFIX); Hertz: Python API only
 kappa = 1e4                     # k_n = kappa P d (paper)
+
+[checkpoint]                    # for `granmix run ... --resume` after a kill or Ctrl-C
+every_minutes = 10.0            # wall time between checkpoints [min] (or every_steps = ...)
+keep = 2                        # newest checkpoints kept (>= 2: a damaged one falls back)
 
 [analysis]
 cutoff = 2.0                    # Lucy kernel cutoff c [D43]
