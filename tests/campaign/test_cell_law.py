@@ -32,3 +32,17 @@ def test_stiffness_follows_kappa_P_d():
 def test_hertz_from_a_config_is_refused_with_the_way_to_use_it():
     with pytest.raises((ConfigFileError, ValueError), match="Python API"):
         _cfg({"normal": "hertz"})
+
+
+@pytest.mark.parametrize("kind", ["plane_shear", "lees_edwards"])
+@pytest.mark.parametrize("factor", [50.0, 25.0])
+def test_time_step_is_t_c_over_dt_factor(kind, factor):
+    from granmix.campaign.bulk_cell import build_bulk_cell
+    from granmix.campaign.cell import build_cell
+
+    cfg = RunConfig.model_validate({
+        "state": {"inertial_number": 0.1}, "engine": {"dt_factor": factor},
+        "cell": {"kind": kind, "length_x": 5, "length_z": 5, "bed_height": 6}})
+    build = build_bulk_cell if kind == "lees_edwards" else build_cell
+    sim = build(cfg, threads=1).simulation
+    assert sim.t_c / sim.dt == pytest.approx(factor, rel=1e-12)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granmix.campaign.cell import _INTEGRATORS, CellCounts, contact_law
+from granmix.campaign.cell import CellCounts, new_simulation
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.engine import Boundary, BoxServo, Simulation, State
@@ -120,12 +120,6 @@ def build_bulk_cell(cfg: RunConfig, *, threads: int | None = None) -> BulkCell:
     state = State.from_arrays(initial.position, initial.radius, mass=initial.mass,
                               phase=initial.phase, ids=initial.id)
     boundary = Boundary(initial.box.lo, initial.box.hi, y="lees_edwards")
-    e = cfg.engine
-    kwargs = dict(integrator=_INTEGRATORS[e.integrator], threads=threads,
-                  max_overlap_fraction=e.max_overlap_fraction, skin=e.skin * mixture.d_min,
-                  box_servo=BoxServo(pressure=cfg.state.pressure))
-    law = contact_law(cfg, mixture)
-    sim = Simulation(state, boundary, law, **kwargs)
-    if e.dt_factor != 50.0:
-        sim = Simulation(state, boundary, law, dt=sim.t_c / e.dt_factor, **kwargs)
+    sim = new_simulation(cfg, mixture, state, boundary, threads=threads,
+                         box_servo=BoxServo(pressure=cfg.state.pressure))
     return BulkCell(sim, mixture, cfg)

@@ -25,6 +25,7 @@ from granmix.engine import (
     compile_contact_law,
     normal_stiffness,
 )
+from granmix.engine.timestep import DT_FACTOR
 from granmix.materials import Mixture
 from granmix.setup import PlaneShearCell
 from granmix.setup.state import GROUP_BOTTOM_PLATE, GROUP_TOP_PLATE
@@ -62,6 +63,21 @@ def contact_law(cfg: RunConfig, mixture: Mixture):
     k_n = normal_stiffness(cfg.state.pressure, stiffness_diameter(cfg, mixture), c.kappa)
     return compile_contact_law(spec, mixture, k_n, friction_rule=c.friction_rule,
                                restitution=c.restitution)
+
+
+def new_simulation(cfg: RunConfig, mixture: Mixture, state: State, boundary: Boundary, *,
+                   threads: int | None, **extra) -> Simulation:
+    """The engine Simulation of a run config: its contact law, integrator, skin, guard, and
+    dt = t_c / engine.dt_factor (``extra``: gravity, groups, box_servo)."""
+    e = cfg.engine
+    law = contact_law(cfg, mixture)
+    kwargs = dict(integrator=_INTEGRATORS[e.integrator], threads=threads,
+                  max_overlap_fraction=e.max_overlap_fraction, skin=e.skin * mixture.d_min,
+                  **extra)
+    sim = Simulation(state, boundary, law, **kwargs)
+    if e.dt_factor != DT_FACTOR:  # the engine's default dt is t_c / DT_FACTOR
+        sim = Simulation(state, boundary, law, dt=sim.t_c / e.dt_factor, **kwargs)
+    return sim
 
 
 class CellCounts:
@@ -117,15 +133,8 @@ class Cell(CellCounts):
 
     def make_simulation(self, state: State, boundary: Boundary, phase: str) -> Simulation:
         groups = [RigidGroup("bottom"), RigidGroup("top", servo=self.servo(phase))]
-        law = contact_law(self.cfg, self.mixture)
-        e = self.cfg.engine
-        kwargs = dict(gravity=self.gravity, integrator=_INTEGRATORS[e.integrator],
-                      threads=self.threads, max_overlap_fraction=e.max_overlap_fraction,
-                      groups=groups, skin=e.skin * self.mixture.d_min)
-        sim = Simulation(state, boundary, law, **kwargs)
-        if e.dt_factor != 50.0:
-            sim = Simulation(state, boundary, law, dt=sim.t_c / e.dt_factor, **kwargs)
-        return sim
+        return new_simulation(self.cfg, self.mixture, state, boundary, threads=self.threads,
+                              gravity=self.gravity, groups=groups)
 
     def start_shear(self) -> Simulation:
         """Continue the compacted packing with the shear-phase servo.
