@@ -68,15 +68,22 @@ def _box_header(box) -> str:
     return f"ITEM: BOX BOUNDS xy xz yz {flags}\n{rows}"
 
 
+def _block_start(frame, timestep: int, count_item: str, count: int, table_item: str,
+                 columns) -> io.StringIO:
+    """The header lines every dump block shares: time, timestep, count, box, column names."""
+    buf = io.StringIO()
+    buf.write(f"ITEM: TIME\n{_FLOAT % frame.time}\nITEM: TIMESTEP\n{int(timestep)}\n"
+              f"ITEM: {count_item}\n{count}\n")
+    buf.write(_box_header(frame.box))
+    buf.write(f"ITEM: {table_item} " + " ".join(columns) + "\n")
+    return buf
+
+
 def format_atoms(frame, timestep: int) -> str:
     """One frame's particles as a LAMMPS ``dump custom`` block (text)."""
     p = frame.particles
     n = len(p.id)
-    buf = io.StringIO()
-    buf.write(f"ITEM: TIME\n{_FLOAT % frame.time}\nITEM: TIMESTEP\n{int(timestep)}\n"
-              f"ITEM: NUMBER OF ATOMS\n{n}\n")
-    buf.write(_box_header(frame.box))
-    buf.write("ITEM: ATOMS " + " ".join(ATOM_COLUMNS) + "\n")
+    buf = _block_start(frame, timestep, "NUMBER OF ATOMS", n, "ATOMS", ATOM_COLUMNS)
     if n:
         table = np.column_stack([p.id, np.asarray(p.phase) + 1, p.radius, p.position, p.velocity,
                                  p.omega, p.mass, np.asarray(p.frozen, dtype=np.int64)])
@@ -90,11 +97,7 @@ def format_contacts(frame, timestep: int) -> str:
     """One frame's contacts as a LAMMPS local dump block (text)."""
     c = frame.contacts
     m = len(c.i)
-    buf = io.StringIO()
-    buf.write(f"ITEM: TIME\n{_FLOAT % frame.time}\nITEM: TIMESTEP\n{int(timestep)}\n"
-              f"ITEM: NUMBER OF ENTRIES\n{m}\n")
-    buf.write(_box_header(frame.box))
-    buf.write("ITEM: ENTRIES " + " ".join(CONTACT_COLUMNS) + "\n")
+    buf = _block_start(frame, timestep, "NUMBER OF ENTRIES", m, "ENTRIES", CONTACT_COLUMNS)
     if m:
         ids = np.asarray(frame.particles.id)
         table = np.column_stack([ids[c.i], ids[c.j], c.force, c.branch, c.point])
