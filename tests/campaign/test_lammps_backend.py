@@ -6,12 +6,10 @@ writes the numba engine's snapshot schema and run.json keys; the contact forces 
 LAMMPS' pair/local sum to the forces LAMMPS applied.
 """
 
-import json
-
-import h5py
 import numpy as np
 import pytest
 
+from granmix.campaign.lammps_backend.compare import pooled, snapshot_schema, summary
 from granmix.campaign.lammps_backend.env import lammps_status
 
 OK, WHY = lammps_status()
@@ -19,7 +17,6 @@ pytestmark = pytest.mark.skipif(not OK, reason=f"the lammps extra is absent: {WH
 
 from granmix.campaign.experiment import run_experiment  # noqa: E402
 from granmix.config.run import RunConfig  # noqa: E402
-from granmix.rheology.measures import coarse_grain_run  # noqa: E402
 from granmix.snapshots import open_snapshots  # noqa: E402
 
 P = 2000.0
@@ -37,11 +34,6 @@ def _config(seed: int, window: float = 3.0) -> RunConfig:
     })
 
 
-def _summary(out) -> dict:
-    coarse_grain_run(out)
-    return json.loads((out / "summary.json").read_text())
-
-
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """{engine: [(run.json, summary.json, folder) per seed]}."""
@@ -52,24 +44,17 @@ def runs(tmp_path_factory):
     for seed in SEEDS:
         out = root / f"numba_{seed}"
         info = run_experiment(_config(seed), out, threads=1, quiet=True)
-        result["numba"].append((info, _summary(out), out))
+        result["numba"].append((info, summary(out), out))
         out = root / f"lammps_{seed}"
         info = run_lammps_experiment(_config(seed), out)
-        result["lammps"].append((info, _summary(out), out))
+        result["lammps"].append((info, summary(out), out))
     return result
-
-
-def _pooled(entries, key):
-    """Seed mean and its standard error (the per-run errors combined, independent seeds)."""
-    values = np.array([s[key]["value"] for _, s, _ in entries])
-    errors = np.array([s[key]["stderr"] for _, s, _ in entries])
-    return values.mean(), np.sqrt(np.sum(errors**2)) / len(values)
 
 
 @pytest.mark.parametrize("key", ["mu", "phi"])
 def test_bulk_mu_and_phi_agree_between_engines(runs, key):
-    a, sa = _pooled(runs["numba"], key)
-    b, sb = _pooled(runs["lammps"], key)
+    a, sa = pooled([s for _, s, _ in runs["numba"]], key)
+    b, sb = pooled([s for _, s, _ in runs["lammps"]], key)
     # 3 combined standard errors: a two-sided 0.3 % false alarm for independent runs. The
     # engines differ only by integrator and tangential-history rotation (script.py), both
     # O(dt) / O(delta_n/d) effects, far below these errors. A wrong damping or friction
@@ -96,23 +81,6 @@ def test_lammps_box_holds_the_pressure(runs):
         assert abs(values.mean() - P) < 3.0 * sem + 0.02 * P, (values.mean(), sem)
 
 
-def _schema(path) -> tuple[set, dict]:
-    """(file attribute names, {dataset path without the snapshot index: (dtype, shape[1:])})."""
-    out = {}
-    with h5py.File(path, "r") as fh:
-        attrs = set(fh.attrs)
-
-        def visit(name, obj):
-            key = name.split("/", 2)[-1] if "/" in name else ""
-            if isinstance(obj, h5py.Dataset):
-                out.setdefault(key, set()).add((str(obj.dtype), obj.shape[1:]))
-            else:
-                out.setdefault(key + "/", set()).update(obj.attrs)
-
-        fh["snapshots"].visititems(visit)
-    return attrs, out
-
-
 def test_two_mpi_ranks_write_the_native_schema(runs, tmp_path):
     from granmix.campaign.lammps_backend import run_lammps_experiment
 
@@ -121,7 +89,7 @@ def test_two_mpi_ranks_write_the_native_schema(runs, tmp_path):
     assert info["engine"]["mpi_ranks"] == 2
     native_info, _, native_out = runs["numba"][0]
     assert set(native_info) <= set(info)
-    assert _schema(out / "snapshots.h5") == _schema(native_out / "snapshots.h5")
+    assert snapshot_schema(out / "snapshots.h5") == snapshot_schema(native_out / "snapshots.h5")
     with open_snapshots(out / "snapshots.h5") as snaps:
         assert len(snaps) == info["n_snapshots"]
         for f in snaps:
@@ -134,8 +102,8 @@ def test_two_mpi_ranks_write_the_native_schema(runs, tmp_path):
             # the folded positions): touching within one step's motion (|v| dt < 1e-3 d).
             dist = np.linalg.norm(c.branch, axis=1)
             assert np.all(dist < (p.radius[c.i] + p.radius[c.j]) * (1 + 1e-3))
-    summary = _summary(out)  # granmix's coarse graining reads it unchanged
-    assert np.isfinite(summary["mu"]["value"])
+    result = summary(out)  # granmix's coarse graining reads it unchanged
+    assert np.isfinite(result["mu"]["value"])
 
 
 def test_pair_local_forces_sum_to_the_forces_lammps_applied(tmp_path):

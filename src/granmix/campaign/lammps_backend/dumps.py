@@ -84,3 +84,35 @@ def _contacts(pairs_file: Path, ids: np.ndarray, radius: np.ndarray, pos: np.nda
     a_i = 0.5 * dist + (radius[i] ** 2 - radius[j] ** 2) / (2.0 * dist)
     point = pos[i] + (a_i / dist)[:, None] * branch
     return Contacts(i, j, force, branch, point)
+
+
+def read_plane_snapshot(atoms_file: Path, pairs_file: Path, meta: dict, box: Box,
+                        frozen_ids: np.ndarray, faces: dict) -> Frame:
+    """One plane-shear frame: positions folded into ``box`` (granmix's cell box) in x and z
+    only (y is bounded), ``frozen`` set for the plate grains (``frozen_ids``, granmix ids), the
+    walls as the numba engine writes them (``<plate>_y`` = mean height of the plate's
+    flow-facing layer, ``faces[plate]`` its granmix ids; ``<plate>_force``: contact force on
+    the plate at the snapshot's step [N]; ``<plate>_velocity`` [m/s]). ``meta`` from the
+    driver: time, top_force, bottom_force, top_velocity."""
+    a = _table(atoms_file, 13)
+    lo, length = np.asarray(box.lo), np.asarray(box.hi) - np.asarray(box.lo)
+    pos = a[:, 4:7] - lo
+    for axis in (0, 2):
+        pos[:, axis] -= np.floor(pos[:, axis] / length[axis]) * length[axis]
+        pos[:, axis] = np.where(pos[:, axis] >= length[axis], pos[:, axis] - length[axis],
+                                pos[:, axis])
+    pos += lo
+    ids = a[:, 0].astype(np.int64) - ID_OFFSET
+    radius = a[:, 2]
+    frozen = np.isin(ids, frozen_ids)
+    particles = Particles(id=ids, phase=a[:, 1].astype(np.int32) - 1, radius=radius,
+                          mass=a[:, 3], position=pos, velocity=a[:, 7:10], omega=a[:, 10:13],
+                          frozen=frozen)
+    contacts = _contacts(pairs_file, ids, radius, pos, length, 0.0)
+    walls = {}
+    for plate in ("bottom", "top"):
+        walls[f"{plate}_y"] = float(pos[np.isin(ids, faces[plate]), 1].mean())
+        walls[f"{plate}_force"] = np.array(meta[f"{plate}_force"], dtype=np.float64)
+        walls[f"{plate}_velocity"] = np.array(meta.get(f"{plate}_velocity", np.zeros(3)),
+                                              dtype=np.float64)
+    return Frame(meta["time"], box, particles, contacts, walls)

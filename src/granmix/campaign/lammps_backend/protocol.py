@@ -2,6 +2,8 @@
 
 ``[mpiexec -n R] python -m granmix.campaign.lammps_backend.protocol job.json``
 
+(A job with ``"cell": "plane_shear"`` runs :mod:`granmix.campaign.lammps_backend.plane` instead.)
+
 The same phases as :mod:`granmix.campaign.experiment` (compaction under P with the shear off,
 a linear ramp of the shear rate, the transient until steady, sampling); every rank executes the
 same commands and reads the same global values, so all ranks take the same decisions. Rank 0
@@ -209,7 +211,12 @@ def main(job_path: str) -> None:
     lmp = lammps.lammps(cmdargs=["-screen", "none", "-nocite", "-log", job["log"]])
     try:
         lmp.commands_list(job["commands"])
-        out = run_protocol(BulkDriver(lmp, job), job)
+        if job.get("cell") == "plane_shear":
+            from granmix.campaign.lammps_backend.plane import PlaneDriver, run_plane_protocol
+
+            out = run_plane_protocol(PlaneDriver(lmp, job), job)
+        else:
+            out = run_protocol(BulkDriver(lmp, job), job)
         out["ranks"] = lmp.extract_setting("world_size")
         out["lammps_version"] = lmp.version()
         rank = lmp.extract_setting("world_rank")

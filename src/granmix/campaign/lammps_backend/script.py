@@ -1,4 +1,7 @@
-"""The LAMMPS input of a granmix Lees-Edwards bulk cell: contact law, box, integrator, computes.
+"""The LAMMPS input of a granmix cell: contact law, box, integrator, computes.
+
+:func:`setup_commands` sets up the Lees-Edwards bulk cell, :func:`plane_setup_commands` the
+plane-shear cell (frozen bottom plate, rigid servo-driven top plate, gravity).
 
 Contact law (SPEC.md section 3) translated to LAMMPS:
 
@@ -31,19 +34,30 @@ from granmix.core.errors import InputError
 STRESS_SUM = "granmix_ssum"  # sum over atoms of the per-atom stress (yy, xy) [Pa m^3], negated P
 PAIR_LOCAL = "granmix_pl"
 PAIR_ATOMS = "granmix_pp"
+# Plane-shear cell (plane.py): groups, the top plate's contact force and the plates' faces.
+BOTTOM, TOP, FLOW = "granmix_bottom", "granmix_top", "granmix_flow"
+TOP_FACE, BOTTOM_FACE = "granmix_topface", "granmix_botface"
+TOP_FORCE = "granmix_topf"  # sum of the contact forces on the top plate [N] (3,)
+FREEZE = "granmix_freeze"  # fix freeze of the bottom plate: its vector = the force on it [N]
+RIGID = "granmix_rigid"
+SERVO_DAMPER = "granmix_servo"  # fix viscous of the top plate (the servo's -c v_y)
 
 
 def _f(x: float) -> str:
     return repr(float(x))
 
 
-def pair_commands(law, phase_mass: np.ndarray) -> list[str]:
+def pair_commands(law, phase_mass: np.ndarray, *, per_pair: bool = False) -> list[str]:
     """``pair_style`` / ``pair_coeff`` lines for a compiled granmix law (hooke only).
 
     Parameters
     ----------
     law : granmix.engine CompiledLaw (k_n [N/m], friction, restitution, damp tables)
     phase_mass : (n_phases,) grain mass of each phase [kg]
+    per_pair : always ``pair granular`` with per-pair restitution. The plane-shear cell needs
+        it even for one phase: a grain against a plate grain has m* = m (frozen or rigid
+        plate), against another grain m / 2, and gran/hooke/history's one damping rate per
+        unit mass would give the grain-plate pairs e = 0.48 instead of 0.6.
     """
     spec = law.spec
     if spec.normal != "hooke" or spec.tangential != "linear_history":
@@ -56,7 +70,8 @@ def pair_commands(law, phase_mass: np.ndarray) -> list[str]:
     k_n, k_t = law.k_n, spec.kt_factor * law.k_n
     same_e = np.allclose(law.restitution, law.restitution[0, 0], rtol=0, atol=0)
     same_mu = np.allclose(law.friction, law.friction[0, 0], rtol=0, atol=0)
-    if n == 1 or (same_e and same_mu and np.allclose(phase_mass, phase_mass[0])):
+    one_law = n == 1 or (same_e and same_mu and np.allclose(phase_mass, phase_mass[0]))
+    if one_law and not per_pair:
         m_star = 0.5 * float(phase_mass[0])
         gamma_n = float(law.damp[0, 0]) * math.sqrt(k_n / m_star)
         return [f"pair_style gran/hooke/history {_f(k_n)} {_f(k_t)} {_f(gamma_n)} "
@@ -97,3 +112,77 @@ def setup_commands(data_file: str | os.PathLike, pair_lines: list[str], *, dt: f
         f"compute {PAIR_ATOMS} all property/local patom1 patom2 cutoff radius",
         "thermo_style custom step v_granmix_Z", "thermo 1000000000", "thermo_modify norm no",
     ]
+
+
+def id_ranges(ids) -> str:
+    """LAMMPS ``group ID id`` arguments for a set of atom IDs: ``a:b`` ranges and singletons."""
+    ids = np.unique(np.asarray(ids, dtype=np.int64))
+    if len(ids) == 0:
+        raise InputError("group ids", "none", "at least one atom")
+    breaks = np.flatnonzero(np.diff(ids) != 1)
+    starts = np.concatenate([[ids[0]], ids[breaks + 1]])
+    ends = np.concatenate([ids[breaks], [ids[-1]]])
+    return " ".join(f"{a}" if a == b else f"{a}:{b}" for a, b in zip(starts, ends, strict=True))
+
+
+def plane_setup_commands(data_file: str | os.PathLike, pair_lines: list[str], *, dt: float,
+                         skin: float, groups: dict, load: float, damping: float,
+                         gravity) -> list[str]:
+    """The set-up of the plane-shear cell read from ``data_file`` (no run).
+
+    - ``boundary p s p``: periodic in x and z; in y the plates confine, the box shrink-wraps.
+    - bottom plate ``BOTTOM``: no integrator, velocity zero, ``fix freeze`` (forces zeroed each
+      step; the pair styles then take m* = m_grain against it, as granmix's infinite mass, and
+      the fix's vector is the contact force on the plate).
+    - top plate ``TOP``: ``fix rigid single``, x and z force and all torques off (x velocity
+      stays as imposed by ``velocity``), y integrated with the contact force, the load
+      ``load`` [N] (``fix addforce``, split over the members) and the damper ``-damping v_y``
+      [kg/s] (``fix viscous``, gamma = damping / members): granmix's damped servo
+      ``M dv_y/dt = F_y - P A - c v_y`` with M = the plate grains' mass. ``fix store/force``,
+      defined before the load and the damper, keeps the contact force alone (``TOP_FORCE``).
+    - grains ``FLOW``: ``fix nve/sphere``, ``fix gravity`` (granmix applies none to the plates).
+    - plate-plate pairs are excluded from the neighbour lists (granmix leaves them out too).
+
+    ``groups`` maps BOTTOM, TOP, TOP_FACE, BOTTOM_FACE to LAMMPS atom IDs.
+    """
+    n_top = len(groups[TOP])
+    g = np.asarray(gravity, dtype=np.float64)
+    lines = [
+        "units si", "atom_style sphere", "atom_modify map array", "boundary p s p",
+        "newton off", "comm_modify vel yes",
+        f"read_data {os.fspath(data_file)}",
+        *(f"group {name} id {id_ranges(groups[name])}"
+          for name in (BOTTOM, TOP, TOP_FACE, BOTTOM_FACE)),
+        f"group granmix_plates union {BOTTOM} {TOP}",
+        f"group {FLOW} subtract all granmix_plates",
+        *pair_lines,
+        f"neighbor {_f(skin)} bin", "neigh_modify delay 0 every 1 check yes",
+        "neigh_modify exclude group granmix_plates granmix_plates",
+        f"timestep {_f(dt)}",
+        f"velocity {BOTTOM} set 0.0 0.0 0.0",
+        f"fix {FREEZE} {BOTTOM} freeze",
+        f"fix granmix_nve {FLOW} nve/sphere",
+        f"fix granmix_store {TOP} store/force",
+        f"fix granmix_load {TOP} addforce 0.0 {_f(load / n_top)} 0.0",
+        f"fix {SERVO_DAMPER} {TOP} viscous {_f(damping / n_top)}",
+        f"fix {RIGID} {TOP} rigid single force * off on off torque * off off off",
+        f"compute {TOP_FORCE} {TOP} reduce sum f_granmix_store[1] f_granmix_store[2] "
+        "f_granmix_store[3]",
+        f"compute granmix_topy {TOP_FACE} reduce ave y",
+        f"compute granmix_boty {BOTTOM_FACE} reduce ave y",
+        f"compute granmix_bedvx {FLOW} reduce ave vx",
+        f"compute granmix_topv {TOP} reduce ave vx vy vz",
+        "compute granmix_nc all contact/atom",
+        f"compute granmix_ncs {FLOW} reduce sum c_granmix_nc",
+        f"variable granmix_Z equal c_granmix_ncs/count({FLOW})",
+        f"compute {PAIR_LOCAL} all pair/local dist dx dy dz fx fy fz p1 p2 p3 cutoff radius",
+        f"compute {PAIR_ATOMS} all property/local patom1 patom2 cutoff radius",
+        "thermo_style custom step v_granmix_Z", "thermo 1000000000", "thermo_modify norm no",
+    ]
+    if np.any(g != 0.0):
+        mag = float(np.linalg.norm(g))
+        lines.insert(lines.index(f"fix {RIGID} {TOP} rigid single force * off on off torque * "
+                                 "off off off"),
+                     f"fix granmix_gravity {FLOW} gravity {_f(mag)} vector "
+                     f"{_f(g[0] / mag)} {_f(g[1] / mag)} {_f(g[2] / mag)}")
+    return lines
