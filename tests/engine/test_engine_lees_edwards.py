@@ -13,31 +13,34 @@ def test_dilute_sheared_gas_develops_linear_profile(kit):
 
     phi = 0.1 (mean free path ~ 1.2 d, box ~ 9 d), thermal speed 1 m/s above the velocity jump
     U = 0.5 m/s, so momentum diffuses across the box in a few strain units; e = 1, mu = 0 keep
-    the gas hot. The slope is fitted to all particles sampled over the second half of 8 strain
-    units (~100 particles x 40 samples, a few per cent statistical error).
+    the gas hot. Each run samples its 125 grains over the second half of 8 strain units. In so
+    small a box the hydrodynamic modes fluctuate slowly: the slope of one run scatters by about
+    20 % from seed to seed (measured, seeds 1-8: std 0.16-0.23 gammadot), so six independent
+    runs are pooled (standard error ~8 %) and the slope must be within 25 % (3 sigma).
     """
-    mix = kit.mono(e=1.0, mu=0.0)
-    law = kit.law_for(mix, 1e4, tangential="none")
-    state, box = kit.lattice_gas(5, 0.1, seed=5, speed=1.0, y="lees_edwards")
-    ly = box.lengths[1]
-    gammadot = 0.5 / ly
-    box.shear_rate = gammadot
-    # Soft grains in a hot gas: tail collisions overlap by ~6 % of d, harmless here.
-    sim = kit.Simulation(state, box, law, threads=1, max_overlap_fraction=0.2)
-    t_run = 8.0 / gammadot
     ys, vxs = [], []
+    for seed in range(1, 7):
+        mix = kit.mono(e=1.0, mu=0.0)
+        law = kit.law_for(mix, 1e4, tangential="none")
+        state, box = kit.lattice_gas(5, 0.1, seed=seed, speed=1.0, y="lees_edwards")
+        ly = box.lengths[1]
+        gammadot = 0.5 / ly
+        box.shear_rate = gammadot
+        # Soft grains in a hot gas: tail collisions overlap by ~6 % of d, harmless here.
+        sim = kit.Simulation(state, box, law, threads=1, max_overlap_fraction=0.2)
+        t_run = 8.0 / gammadot
 
-    def sample(s):
-        if s.time > 0.5 * t_run:
-            p = s.frame().particles
-            ys.append(p.position[:, 1] - box.lo[1] - 0.5 * ly)
-            vxs.append(p.velocity[:, 0])
+        def sample(s, box=box, ly=ly, t_run=t_run):
+            if s.time > 0.5 * t_run:
+                p = s.frame().particles
+                ys.append(p.position[:, 1] - box.lo[1] - 0.5 * ly)
+                vxs.append(p.velocity[:, 0])
 
-    sim.run(int(t_run / sim.dt), callback=sample, every=int(0.1 / gammadot / sim.dt))
+        sim.run(int(t_run / sim.dt), callback=sample, every=int(0.1 / gammadot / sim.dt))
     y = np.concatenate(ys)
     vx = np.concatenate(vxs)
     slope, intercept = np.polyfit(y, vx, 1)
-    assert slope == pytest.approx(gammadot, rel=0.15)
+    assert slope == pytest.approx(gammadot, rel=0.25)
     assert abs(intercept) < 0.1 * gammadot * ly
     # Linear, not just sheared: binned means follow the line within their noise.
     bins = np.linspace(-0.5 * ly, 0.5 * ly, 5)
@@ -107,19 +110,35 @@ def test_contact_across_lees_edwards_boundary_keeps_history(kit):
     np.testing.assert_allclose(f_le, f_ref, rtol=1e-6, atol=1e-9 * np.abs(f_ref).max())
 
 
+def polydisperse_gas(kit, seed, d, shear_rate, spread=0.15, expand=1.3):
+    """216 grains with diameters uniform in d (1 +- spread), from the jittered lattice of
+    ``lattice_gas`` at phi = 0.5 expanded by ``expand`` (no initial overlap; phi = 0.23).
+
+    Monodisperse, the same small periodic box crystallises under shear for some seeds (measured,
+    seeds 2-5 at I = 0.05: phi 0.59, 0.65, 0.68, 0.67 after 3 strain units); 15 % polydispersity
+    keeps it amorphous."""
+    lattice, box = kit.lattice_gas(6, 0.5, seed=seed, d=d, speed=0.05, y="lees_edwards",
+                                   shear_rate=shear_rate)
+    rng = np.random.default_rng(seed)
+    radius = 0.5 * d * rng.uniform(1.0 - spread, 1.0 + spread, len(lattice))
+    state = kit.State.from_arrays(lattice.position * expand, radius, density=1050.0,
+                                  velocity=lattice.velocity)
+    return state, kit.Boundary(box.lo, box.lo + expand * box.lengths, y="lees_edwards",
+                               shear_rate=shear_rate)
+
+
 def test_constant_pressure_box_holds_sigma_yy(kit):
-    """Lees-Edwards shear at I = 0.05 with the box-height servo: a lattice gas at phi = 0.5
-    compacts, then sigma_yy measured independently from frames (kinetic + contact virial)
-    averages to P. 216 grains fluctuate: window means scatter by ~2 % (measured over
-    0.3-strain windows), hence 5 %."""
+    """Lees-Edwards shear at I = 0.05 with the box-height servo: a polydisperse gas compacts,
+    then sigma_yy measured independently from frames (kinetic + contact virial) averages to P.
+    216 grains fluctuate: window means scatter by ~2 % (measured over 0.3-strain windows),
+    hence 5 %."""
     from granmix.engine import BoxServo
 
     pressure, d = 2000.0, 0.005
     gammadot = 0.05 * np.sqrt(pressure / 1050.0) / d
     mix = kit.mono(d=d, mu=0.5, e=0.6)
     law = kit.law_for(mix, 1e4 * pressure * d)
-    state, box = kit.lattice_gas(6, 0.5, seed=2, speed=0.05, y="lees_edwards",
-                                 shear_rate=gammadot)
+    state, box = polydisperse_gas(kit, seed=2, d=d, shear_rate=gammadot)
     sim = kit.Simulation(state, box, law, threads=1, box_servo=BoxServo(pressure))
     steps_per_strain = int(1.0 / (gammadot * sim.dt))
     sim.run(int(1.5 * steps_per_strain))

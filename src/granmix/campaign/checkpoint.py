@@ -46,7 +46,7 @@ from granmix.snapshots import OutputPathError, SnapshotWriter, open_snapshots
 from granmix.snapshots.atomic import describe_os_error, free_bytes, fsync_dir
 
 FORMAT_NAME = "granmix-checkpoint"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: per-pair image codes in the engine state (granmix.engine.images)
 FOLDER = "checkpoints"
 _NAME = re.compile(r"^ckpt-(\d{6,})\.h5$")
 #: Free space required beyond twice the checkpoint's array bytes [bytes] (HDF5 metadata, and
@@ -226,9 +226,10 @@ def read_checkpoint(path) -> Checkpoint:
                 raise CheckpointFormatError(path, f"is HDF5 but not a granmix checkpoint "
                                                   f"(format {fmt!r})")
             version = int(fh.attrs["version"])
-            if version > FORMAT_VERSION:
-                raise CheckpointFormatError(path, f"has format version {version}, newer than "
-                                                  f"this granmix reads ({FORMAT_VERSION})")
+            if version != FORMAT_VERSION:
+                age = "newer" if version > FORMAT_VERSION else "older"
+                raise CheckpointFormatError(path, f"has format version {version}, {age} than "
+                                                  f"the one this granmix reads ({FORMAT_VERSION})")
             group = fh["engine"]
             engine = {name: group[name][()] for name in group}
             for name, kind in _SCALARS.items():

@@ -42,7 +42,11 @@ BP_SERVO_P = 12
 BP_SERVO_GAIN = 13
 BP_LY_AT_BUILD = 14
 BP_SIGMA_YY = 15
-BP_SIZE = 16
+# The Lees-Edwards offset (wrapped) and strain offset (unwrapped) at the last neighbour build:
+# the per-pair images of granmix.engine.images are continued from them.
+BP_OFFSET_AT_BUILD = 16
+BP_STRAIN_AT_BUILD = 17
+BP_SIZE = 18
 
 # Columns of the planar-wall table.
 PW_Y, PW_SIDE, PW_MU, PW_DAMP, PW_VX, PW_VY, PW_VZ, PW_SIZE = 0, 1, 2, 3, 4, 5, 6, 7
@@ -119,6 +123,8 @@ class Boundary:
         self.shear_rate = float(shear_rate)
         self.params[BP_STRAIN_OFFSET] = float(xy_offset)
         self.params[BP_OFFSET] = self.wrap_offset(float(xy_offset))
+        self.params[BP_STRAIN_AT_BUILD] = self.params[BP_STRAIN_OFFSET]
+        self.params[BP_OFFSET_AT_BUILD] = self.params[BP_OFFSET]
 
     def copy(self) -> Boundary:
         """An independent copy (a Simulation keeps its own, since its offset advances)."""

@@ -9,14 +9,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from granmix.engine.boundary import (
-    BP_L,
-    BP_OFFSET,
-    BP_SHEAR_VELOCITY,
-    BP_Y_PERIODIC,
     PW_DAMP,
     PW_MU,
     PW_SIDE,
@@ -26,6 +21,7 @@ from granmix.engine.boundary import (
     PW_Y,
 )
 from granmix.engine.contact.pair import contact_force
+from granmix.engine.images import IMAGE_MASK, TOUCHED
 
 #: fastmath without the no-NaN / no-inf assumptions, so the instability guard still sees NaNs.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -36,19 +32,18 @@ GUARD_RATIO, GUARD_I, GUARD_J, GUARD_VIRIAL_YY = 0, 1, 2, 3
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_i, law_f,
-                friction, damp, e_star, g_star, box, dt, fbuf, tbuf, guard):
+def pair_forces(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, inv_mass, phase, law_i,
+                law_f, friction, damp, e_star, g_star, dt, fbuf, tbuf, guard):
     """Add every grain-pair contact force and torque into the chunk buffers; update ``xi``.
 
+    Pair ``k`` of the list sees the image of ``j`` fixed at the last build
+    (:mod:`granmix.engine.images`): ``x_j - x_i + shift[image[k]]``, no
+    minimum-image arithmetic per pair. Bit ``TOUCHED`` of ``image[k]`` marks a pair that may hold
+    a spring, so a pair that stays apart costs no read of ``xi``.
     ``guard[t]`` receives the chunk's largest overlap / smaller diameter, its pair and the
     virial sum of ``f_y dy`` (force on i, branch x_j - x_i).
     """
     n_chunks = chunks.shape[0] - 1
-    lx, ly, lz = box[BP_L], box[BP_L + 1], box[BP_L + 2]
-    ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz
-    y_periodic = box[BP_Y_PERIODIC] != 0.0
-    offset = box[BP_OFFSET]
-    u_shear = box[BP_SHEAR_VELOCITY]
     for t in prange(n_chunks):
         worst = 0.0
         worst_i = -1
@@ -61,26 +56,23 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
             tix = tiy = tiz = 0.0
             for k in range(offsets[i], offsets[i + 1]):
                 j = nbr[k]
-                dx = x[j, 0] - xi_x
-                dy = x[j, 1] - xi_y
-                dz = x[j, 2] - xi_z
-                dvx = 0.0
-                if y_periodic:
-                    iy = np.rint(dy * ily)
-                    dy -= iy * ly
-                    dx -= iy * offset
-                    dvx = iy * u_shear  # v_i - (v_j - iy U): the image moves slower by iy U
-                dx -= lx * np.rint(dx * ilx)
-                dz -= lz * np.rint(dz * ilz)
+                code = image[k]
+                c = code & IMAGE_MASK
+                dx = x[j, 0] - xi_x + shift[c, 0]
+                dy = x[j, 1] - xi_y + shift[c, 1]
+                dz = x[j, 2] - xi_z + shift[c, 2]
                 r2 = dx * dx + dy * dy + dz * dz
                 rj = radius[j]
                 rsum = ri + rj
                 if r2 >= rsum * rsum:
-                    if xi[k, 0] != 0.0 or xi[k, 1] != 0.0 or xi[k, 2] != 0.0:
+                    if code & TOUCHED:
                         xi[k, 0] = 0.0
                         xi[k, 1] = 0.0
                         xi[k, 2] = 0.0
+                        image[k] = c
                     continue
+                if not code & TOUCHED:
+                    image[k] = code | TOUCHED
                 r = math.sqrt(r2)
                 inv_r = 1.0 / r
                 nx, ny, nz = dx * inv_r, dy * inv_r, dz * inv_r
@@ -95,7 +87,7 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
                 pi_, pj = phase[i], phase[j]
                 (fx, fy, fz, ti0, ti1, ti2, tj0, tj1, tj2, s0, s1, s2) = contact_force(
                     law_i, law_f, delta, nx, ny, nz, a_i, a_j,
-                    v[i, 0] - v[j, 0] + dvx, v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+                    v[i, 0] - v[j, 0] + shift[c, 3], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
                     w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2],
                     m_eff, r_eff, e_star[pi_, pj], g_star[pi_, pj], friction[pi_, pj],
                     damp[pi_, pj], xi[k, 0], xi[k, 1], xi[k, 2], dt)
@@ -128,7 +120,7 @@ def pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def wall_forces(walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law_f,
+def wall_forces(chunks, walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law_f,
                 e_star_wall, g_star_wall, dt, fbuf, tbuf, wall_chunk, guard):
     """Contacts of free grains with planar walls ``y = const`` (rigid, flat, frictional).
 
@@ -136,8 +128,7 @@ def wall_forces(walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law
     (``a_i = R - delta``, the radical-plane limit of an infinite sphere); ``m* = m_i``,
     ``R* = R_i``. ``wall_chunk[t, w]`` receives the force the chunk's grains exert on wall w.
     """
-    n_chunks = fbuf.shape[0]
-    n = x.shape[0]
+    n_chunks = chunks.shape[0] - 1
     n_walls = walls.shape[0]
     for t in prange(n_chunks):
         worst = guard[t, GUARD_RATIO]
@@ -146,7 +137,7 @@ def wall_forces(walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law
             wall_chunk[t, m, 0] = 0.0
             wall_chunk[t, m, 1] = 0.0
             wall_chunk[t, m, 2] = 0.0
-        for i in range(t * n // n_chunks, (t + 1) * n // n_chunks):
+        for i in range(chunks[t], chunks[t + 1]):
             if frozen[i]:
                 continue
             for m in range(n_walls):

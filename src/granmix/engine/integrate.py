@@ -1,14 +1,17 @@
 """Time integration: symplectic Euler (MFIX default) and velocity Verlet, translation + rotation.
 
 One kernel does any of: reduce the chunk force buffers into ``f``/``torque`` (in chunk order),
-kick (``v += kick dt a``, ``w += kick dt T/I``), drift (``x += dt v``) with periodic /
-Lees-Edwards wrapping. Symplectic Euler is reduce + kick(1) + drift; velocity Verlet is
-kick(1/2) + drift, forces, then reduce + kick(1/2).
+kick (``v += kick dt a``, ``w += kick dt T/I``), drift (``x += dt v``). Positions are not
+wrapped here: between neighbour builds a grain may leave the box by up to half the skin, and the
+pair kernel uses the images fixed at the build (:mod:`granmix.engine.images`); the rebuild wraps
+(with the Lees-Edwards velocity remap). Each chunk integrates the rows it owns in the force
+kernel, so a thread works on the grains already in its cache. Symplectic Euler is reduce +
+kick(1) + drift; velocity Verlet is kick(1/2) + drift, forces, then reduce + kick(1/2).
 
 Frozen particles have ``inv_mass = inv_inertia = 0``, so kicks leave them alone (gravity too:
 ``a = (f + m g) / m`` is written ``f inv_m + g (m inv_m)``) and the drift moves them with their
-imposed velocity. The displacement reference ``x0`` (positions at the last neighbour build) is
-shifted with every wrap, so ``|x - x0|`` is the true displacement.
+imposed velocity. ``x0`` holds the positions at the last neighbour build, so ``|x - x0|`` is
+the displacement the rebuild criterion needs.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import math
 
 from numba import njit, prange
 
-from granmix.engine.boundary import BP_L, BP_LO, BP_OFFSET, BP_SHEAR_VELOCITY, BP_Y_PERIODIC
+from granmix.engine.boundary import BP_SERVO_ON
 from granmix.engine.forces import FASTMATH
 
 # Columns of the per-chunk integration report: largest squared displacement since the build,
@@ -26,27 +29,24 @@ REPORT_MAX_DISP2, REPORT_NAN, REPORT_KINETIC_YY = 0, 1, 2
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def integrate(n_chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf, tbuf, mass,
+def integrate(chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf, tbuf, mass,
               inv_mass, inv_inertia, gravity, box, x0, report):
-    """One integration stage over all particles (see module docstring).
+    """One integration stage over the rows of each chunk (see module docstring).
 
-    ``report[t]`` receives the chunk's largest squared displacement since the last build and a
-    non-finite flag (NaN or inf in x or v).
+    ``report[t]`` receives the chunk's largest squared displacement since the last build, a
+    non-finite flag (NaN or inf in a drifted position, hence in x or v) and, with the box
+    servo on, the kinetic sum m v_y^2.
     """
-    n = x.shape[0]
+    n_chunks = chunks.shape[0] - 1
     n_buf = fbuf.shape[0]
-    lo0, lo1, lo2 = box[BP_LO], box[BP_LO + 1], box[BP_LO + 2]
-    lx, ly, lz = box[BP_L], box[BP_L + 1], box[BP_L + 2]
-    y_periodic = box[BP_Y_PERIODIC] != 0.0
-    offset = box[BP_OFFSET]
-    u_shear = box[BP_SHEAR_VELOCITY]
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    want_kinetic = box[BP_SERVO_ON] != 0.0
     hdt = kick * dt
     for t in prange(n_chunks):
         max_d2 = 0.0
-        bad = 0.0
+        sum_d2 = 0.0  # non-finite iff some drifted position is (one add instead of six tests)
         kin = 0.0
-        for i in range(t * n // n_chunks, (t + 1) * n // n_chunks):
+        for i in range(chunks[t], chunks[t + 1]):
             if do_reduce:
                 sx = sy = sz = 0.0
                 qx = qy = qz = 0.0
@@ -79,41 +79,16 @@ def integrate(n_chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf,
                 px = x[i, 0] + dt * v[i, 0]
                 py = x[i, 1] + dt * v[i, 1]
                 pz = x[i, 2] + dt * v[i, 2]
-                if y_periodic:
-                    if py >= lo1 + ly:
-                        py -= ly
-                        px -= offset
-                        v[i, 0] -= u_shear
-                        x0[i, 1] -= ly
-                        x0[i, 0] -= offset
-                    elif py < lo1:
-                        py += ly
-                        px += offset
-                        v[i, 0] += u_shear
-                        x0[i, 1] += ly
-                        x0[i, 0] += offset
-                # An LE shift may move x by up to Lx/2 + one step: wrap by whole periods.
-                if px >= lo0 + lx or px < lo0:
-                    sh = lx * math.floor((px - lo0) / lx)
-                    px -= sh
-                    x0[i, 0] -= sh
-                if pz >= lo2 + lz:
-                    pz -= lz
-                    x0[i, 2] -= lz
-                elif pz < lo2:
-                    pz += lz
-                    x0[i, 2] += lz
                 x[i, 0], x[i, 1], x[i, 2] = px, py, pz
                 ex = px - x0[i, 0]
                 ey = py - x0[i, 1]
                 ez = pz - x0[i, 2]
                 d2 = ex * ex + ey * ey + ez * ez
+                sum_d2 += d2
                 if d2 > max_d2:
                     max_d2 = d2
-                s = px + py + pz + v[i, 0] + v[i, 1] + v[i, 2]
-                if not abs(s) < math.inf:
-                    bad = 1.0
-                kin += mass[i] * inv_mass[i] * mass[i] * v[i, 1] * v[i, 1]
-        report[t, 0] = max_d2
-        report[t, 1] = bad
-        report[t, 2] = kin
+                if want_kinetic:
+                    kin += mass[i] * inv_mass[i] * mass[i] * v[i, 1] * v[i, 1]
+        report[t, REPORT_MAX_DISP2] = max_d2
+        report[t, REPORT_NAN] = 0.0 if abs(sum_d2) < math.inf else 1.0
+        report[t, REPORT_KINETIC_YY] = kin

@@ -25,11 +25,13 @@ from granmix.engine.boundary import (
     BP_SHEAR_RATE,
     BP_SHEAR_VELOCITY,
     BP_SIGMA_YY,
+    BP_STRAIN_AT_BUILD,
     BP_STRAIN_OFFSET,
     PW_VY,
     PW_Y,
 )
 from granmix.engine.forces import GUARD_RATIO, GUARD_VIRIAL_YY, pair_forces, wall_forces
+from granmix.engine.images import update_image_shifts
 from granmix.engine.integrate import (
     REPORT_KINETIC_YY,
     REPORT_MAX_DISP2,
@@ -53,14 +55,15 @@ A_FX, A_FY, A_FZ, A_STEPS = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def forces_now(chunks, offsets, nbr, xi, x, v, w, radius, mass, inv_mass, frozen, phase,
-               law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall, box, dt,
-               fbuf, tbuf, guard, walls, xi_wall, wall_chunk):
+def forces_now(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, mass, inv_mass, frozen,
+               phase, law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall,
+               box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk):
     """All contact forces into the chunk buffers (pairs, then planar walls)."""
-    pair_forces(chunks, offsets, nbr, xi, x, v, w, radius, inv_mass, phase, law_i, law_f,
-                friction, damp, e_star, g_star, box, dt, fbuf, tbuf, guard)
+    update_image_shifts(box, shift)
+    pair_forces(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, inv_mass, phase, law_i,
+                law_f, friction, damp, e_star, g_star, dt, fbuf, tbuf, guard)
     if walls.shape[0] > 0:
-        wall_forces(walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law_f,
+        wall_forces(chunks, walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law_f,
                     e_star_wall, g_star_wall, dt, fbuf, tbuf, wall_chunk, guard)
 
 
@@ -95,32 +98,32 @@ def update_groups(dt, f, v, groups, members, group_start, group_acc):
 
 
 @njit(cache=True)
-def advance(n_steps, integrator, dt, chunks, offsets, nbr, xi, x, v, w, f, torque, fbuf, tbuf,
+def advance(n_steps, integrator, dt, chunks, offsets, nbr, image, shift, xi, x, v, w, f, torque,
+            fbuf, tbuf,
             radius, mass, inv_mass, inv_inertia, frozen, phase, law_i, law_f, friction, damp,
             e_star, g_star, e_star_wall, g_star_wall, box, gravity, walls, xi_wall, wall_chunk,
-            wall_force, groups, members, group_start, group_acc, x0, skin, strain_at_build,
-            max_overlap, guard, report):
+            wall_force, groups, members, group_start, group_acc, x0, skin, max_overlap, guard,
+            report):
     """Run up to ``n_steps`` steps; return (steps done, status code)."""
-    n_chunks = chunks.shape[0] - 1
     lx = box[BP_L]
     for s in range(n_steps):
         if integrator == INTEGRATOR_VERLET:
             _advance_offset(box, dt, lx)
-            integrate(n_chunks, False, 0.5, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
+            integrate(chunks, False, 0.5, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
                       inv_mass, inv_inertia, gravity, box, x0, report)
-            forces_now(chunks, offsets, nbr, xi, x, v, w, radius, mass, inv_mass, frozen, phase,
-                       law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall,
-                       box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
+            forces_now(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, mass, inv_mass,
+                       frozen, phase, law_i, law_f, friction, damp, e_star, g_star, e_star_wall,
+                       g_star_wall, box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
             # The report of the drift stage must survive: use a kick-only pass with no drift.
             max_d2, bad, kinetic = _read_report(report)
-            integrate(n_chunks, True, 0.5, False, dt, x, v, w, f, torque, fbuf, tbuf, mass,
+            integrate(chunks, True, 0.5, False, dt, x, v, w, f, torque, fbuf, tbuf, mass,
                       inv_mass, inv_inertia, gravity, box, x0, report)
         else:
-            forces_now(chunks, offsets, nbr, xi, x, v, w, radius, mass, inv_mass, frozen, phase,
-                       law_i, law_f, friction, damp, e_star, g_star, e_star_wall, g_star_wall,
-                       box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
+            forces_now(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, mass, inv_mass,
+                       frozen, phase, law_i, law_f, friction, damp, e_star, g_star, e_star_wall,
+                       g_star_wall, box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
             _advance_offset(box, dt, lx)
-            integrate(n_chunks, True, 1.0, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
+            integrate(chunks, True, 1.0, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
                       inv_mass, inv_inertia, gravity, box, x0, report)
             max_d2, bad, kinetic = _read_report(report)
         for m in range(walls.shape[0]):
@@ -145,7 +148,7 @@ def advance(n_steps, integrator, dt, chunks, offsets, nbr, xi, x, v, w, f, torqu
         if worst > max_overlap:
             return s + 1, 2
         # Affine y rescaling moves image pairs apart by up to |dLy|: it spends skin too.
-        if (2.0 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - strain_at_build)
+        if (2.0 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - box[BP_STRAIN_AT_BUILD])
                 + height_change > skin):
             return s + 1, 1
     return n_steps, 0

@@ -6,7 +6,9 @@
   pairs of two frozen particles are left out (they exert nothing on anyone that moves).
 - Lees-Edwards: a neighbouring cell row across the y boundary is searched around the x position
   shifted by the image offset.
-- Particles are sorted by cell at each rebuild (the caller permutes its arrays).
+- Particles are sorted by cell at each rebuild (the caller permutes its arrays), and wrapped
+  into the box; each pair's periodic image is fixed until the next build, one byte per pair
+  (:mod:`granmix.engine.images`).
 - The tangential spring ``xi`` of each pair lives in a flat table aligned with the list; a
   rebuild collects the non-zero springs as (i, j, xi) in new particle indices and inserts them
   into the new list (``xi`` changes sign when the pair's order flips, since it is i's
@@ -21,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from granmix.engine.boundary import BP_L, BP_LO, BP_OFFSET, BP_Y_PERIODIC
+from granmix.engine.images import TOUCHED, image_code
 
 
 def cell_counts(box: np.ndarray, cutoff: float) -> np.ndarray:
@@ -51,8 +54,9 @@ def _cell_x(xv, box, ncell):
 
 
 @njit(cache=True)
-def build_half_list(x, radius, frozen, cell_of, box, ncell, skin, offsets, nbr):
-    """Fill the CSR half list; particles must be sorted by ``cell_of``.
+def build_half_list(x, radius, frozen, cell_of, box, ncell, skin, offsets, nbr, image):
+    """Fill the CSR half list and each pair's image code; particles must be sorted by
+    ``cell_of`` and wrapped into the box (:mod:`granmix.engine.images`).
 
     Returns the number of pairs found; if it exceeds ``len(nbr)`` the list is incomplete and the
     caller must grow ``nbr`` and call again (overflow detection).
@@ -101,12 +105,15 @@ def build_half_list(x, radius, frozen, cell_of, box, ncell, skin, offsets, nbr):
                         dx = x[j, 0] - x[i, 0]
                         dy = x[j, 1] - x[i, 1]
                         dz = x[j, 2] - x[i, 2]
+                        iy = 0.0
                         if y_periodic:
                             iy = np.rint(dy / ly)
                             dy -= iy * ly
                             dx -= iy * offset
-                        dx -= lx * np.rint(dx / lx)
-                        dz -= lz * np.rint(dz / lz)
+                        ix = np.rint(dx / lx)
+                        iz = np.rint(dz / lz)
+                        dx -= lx * ix
+                        dz -= lz * iz
                         rc = radius[i] + radius[j] + skin
                         if dx * dx + dy * dy + dz * dz >= rc * rc:
                             continue
@@ -121,6 +128,7 @@ def build_half_list(x, radius, frozen, cell_of, box, ncell, skin, offsets, nbr):
                                 continue
                         if k < cap:
                             nbr[k] = j
+                            image[k] = image_code(int(ix), int(iy), int(iz))
                         k += 1
     offsets[n] = k
     return k
@@ -151,7 +159,7 @@ def collect_history(offsets, nbr, xi, new_index):
 
 
 @njit(cache=True)
-def insert_history(a, b, springs, offsets, nbr, xi):
+def insert_history(a, b, springs, offsets, nbr, image, xi):
     """Put each spring (a, b, xi_ab) into the list slot of its pair; returns how many were lost.
 
     ``xi_ab`` is a's contact-point displacement relative to b; stored under row min(a, b), so
@@ -170,6 +178,7 @@ def insert_history(a, b, springs, offsets, nbr, xi):
                 xi[k, 0] = sign * springs[m, 0]
                 xi[k, 1] = sign * springs[m, 1]
                 xi[k, 2] = sign * springs[m, 2]
+                image[k] |= TOUCHED
                 found = True
                 break
         if not found:

@@ -8,7 +8,7 @@ import time as _time
 import numba
 
 from granmix.core.errors import InputError
-from granmix.engine.boundary import BP_L, BP_STRAIN_OFFSET
+from granmix.engine.boundary import BP_L, BP_STRAIN_AT_BUILD, BP_STRAIN_OFFSET
 from granmix.engine.integrate import integrate
 from granmix.engine.loop import _advance_offset, forces_now, update_groups
 
@@ -33,7 +33,7 @@ def profile_steps(sim, n_steps: int) -> dict:
         forces_now(sim.chunks, *args)
         t1 = _time.perf_counter()
         _advance_offset(box, sim.dt, box[BP_L])
-        integrate(sim.threads, True, 1.0, True, sim.dt, sim.x, sim.v, sim.w, sim.f,
+        integrate(sim.chunks, True, 1.0, True, sim.dt, sim.x, sim.v, sim.w, sim.f,
                   sim.torque, sim.fbuf, sim.tbuf, sim.mass, sim.inv_mass,
                   sim.inv_inertia, sim.gravity, box, sim.x0, sim.report)
         if len(sim.groups):
@@ -46,7 +46,7 @@ def profile_steps(sim, n_steps: int) -> dict:
         sim.step_count += 1
         sim.time += sim.dt
         max_d2 = float(sim.report[:, 0].max())
-        if 2 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - sim.strain_at_build) \
+        if 2 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - box[BP_STRAIN_AT_BUILD]) \
                 > sim.skin:
             t3 = _time.perf_counter()
             sim._rebuild()

@@ -17,7 +17,8 @@ def export_arrays(sim) -> dict:
     n_pairs = int(sim.offsets[-1])
     data = {name: np.array(getattr(sim, name), copy=True) for name in _ARRAYS}
     data.update(
-        offsets=sim.offsets.copy(), nbr=sim.nbr[:n_pairs].copy(), xi=sim.xi[:n_pairs].copy(),
+        offsets=sim.offsets.copy(), nbr=sim.nbr[:n_pairs].copy(),
+        image=sim.image[:n_pairs].copy(), xi=sim.xi[:n_pairs].copy(),
         boundary_params=sim.boundary.params.copy(), time=sim.time, step_count=sim.step_count,
         strain_at_build=sim.strain_at_build, dt=sim.dt, skin=sim.skin,
         integrator=sim.integrator, threads=sim.threads)
@@ -31,13 +32,17 @@ def restore_arrays(sim, data: dict) -> None:
         if dst.shape != src.shape:
             raise ValueError(f"restart array {name}: shape {src.shape}, expected {dst.shape}")
         setattr(sim, name, np.ascontiguousarray(src, dtype=dst.dtype).copy())
-    sim.boundary.params[:] = data["boundary_params"]
+    params = np.asarray(data["boundary_params"])
+    if params.shape != sim.boundary.params.shape or "image" not in data:
+        raise ValueError("restart data from an older engine (no per-pair images): start the run "
+                         "again")
+    sim.boundary.params[:] = params
     sim._update_cells()
     sim.offsets = np.asarray(data["offsets"], np.int64).copy()
     n_pairs = int(sim.offsets[-1])
-    sim.nbr = np.zeros(max(16, int(1.25 * n_pairs)), np.int32)
+    sim._allocate_list(max(16, int(1.25 * n_pairs)))
     sim.nbr[:n_pairs] = data["nbr"]
-    sim.xi = np.zeros((len(sim.nbr), 3))
+    sim.image[:n_pairs] = data["image"]
     sim.xi[:n_pairs] = data["xi"]
     sim.time = float(data["time"])
     sim.step_count = int(data["step_count"])

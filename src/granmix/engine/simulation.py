@@ -18,10 +18,13 @@ from granmix.core.frame import Contacts, Frame, Particles
 from granmix.engine.boundary import (
     BP_L,
     BP_LY_AT_BUILD,
+    BP_OFFSET,
+    BP_OFFSET_AT_BUILD,
     BP_SERVO_GAIN,
     BP_SERVO_ON,
     BP_SERVO_P,
     BP_SIGMA_YY,
+    BP_STRAIN_AT_BUILD,
     BP_STRAIN_OFFSET,
     PW_Y,
     Boundary,
@@ -29,6 +32,7 @@ from granmix.engine.boundary import (
 from granmix.engine.contact.law import CompiledLaw, ContactLaw, compile_contact_law
 from granmix.engine.contact.models import NORMAL_HOOKE
 from granmix.engine.forces import GUARD_I, GUARD_J, GUARD_RATIO
+from granmix.engine.images import new_shift_table
 from granmix.engine.integrate import integrate
 from granmix.engine.loop import (
     INTEGRATOR_EULER,
@@ -127,8 +131,7 @@ class Simulation(RigidGroupMixin):
         self._update_cells()
         self.groups_table, self.group_acc = group_tables(self.groups, self, law.k_n)
         self.offsets = np.zeros(len(self.x) + 1, np.int64)
-        self.nbr = np.zeros(max(16, 8 * len(self.x)), np.int32)
-        self.xi = np.zeros((len(self.nbr), 3))
+        self._allocate_list(max(16, 8 * len(self.x)))
         if _restore is not None:
             restore_arrays(self, _restore)
         else:
@@ -219,7 +222,7 @@ class Simulation(RigidGroupMixin):
         self.id, self.group = state.id.copy(), state.group.copy()
         self.xi_wall = np.zeros((n, len(self.walls), 3))
         self.x0 = pos.copy()
-        self.strain_at_build = self.boundary.strain_offset
+        self.shift = new_shift_table()
         nch = self.threads
         self.fbuf = np.zeros((nch, n, 3))
         self.tbuf = np.zeros((nch, n, 3))
@@ -232,6 +235,11 @@ class Simulation(RigidGroupMixin):
     def _rebuild(self, first: bool = False):
         t0 = _time.perf_counter()
         n = len(self.x)
+        # Positions drift out of the box by up to skin/2 between builds (images.py): wrap now.
+        self.boundary.wrap(self.x, self.v)
+        params = self.boundary.params
+        params[BP_OFFSET_AT_BUILD] = params[BP_OFFSET]
+        params[BP_STRAIN_AT_BUILD] = params[BP_STRAIN_OFFSET]
         self._update_cells()
         cell_of = np.empty(n, np.int64)
         assign_cells(self.x, self.boundary.params, self.ncell, cell_of)
@@ -243,19 +251,14 @@ class Simulation(RigidGroupMixin):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
         cell_of = cell_of[order]
         while True:
-            total = build_half_list(self.x, self.radius, self.frozen, cell_of,
-                                    self.boundary.params, self.ncell, self.skin, self.offsets,
-                                    self.nbr)
+            total = build_half_list(self.x, self.radius, self.frozen, cell_of, params,
+                                    self.ncell, self.skin, self.offsets, self.nbr, self.image)
             if total <= len(self.nbr):
                 break
-            self.nbr = np.zeros(int(1.5 * total) + 16, np.int32)  # overflow: grow and redo
-            self.xi = np.zeros((len(self.nbr), 3))
-        if len(self.xi) != len(self.nbr):
-            self.xi = np.zeros((len(self.nbr), 3))
-        insert_history(a, b, springs, self.offsets, self.nbr, self.xi)
+            self._allocate_list(int(1.5 * total) + 16)  # overflow: grow and redo
+        insert_history(a, b, springs, self.offsets, self.nbr, self.image, self.xi)
         self.x0 = self.x.copy()
-        self.strain_at_build = self.boundary.strain_offset
-        self.boundary.params[BP_LY_AT_BUILD] = self.boundary.params[BP_L + 1]
+        params[BP_LY_AT_BUILD] = params[BP_L + 1]
         self.chunks = balanced_chunks(self.offsets, self.threads)
         self.members = np.nonzero(self.group >= 0)[0]
         self.members = self.members[np.argsort(self.group[self.members], kind="stable")]
@@ -265,18 +268,33 @@ class Simulation(RigidGroupMixin):
         if not first:
             self.timings["rebuilds"] += 1
 
+    def _allocate_list(self, capacity: int):
+        """Neighbour-list arrays for ``capacity`` pairs: j, image code, tangential spring."""
+        self.nbr = np.zeros(capacity, np.int32)
+        self.image = np.zeros(capacity, np.uint8)
+        self.xi = np.zeros((capacity, 3))
+
+    @property
+    def strain_at_build(self) -> float:
+        """Unwrapped Lees-Edwards offset at the last neighbour build [m]."""
+        return float(self.boundary.params[BP_STRAIN_AT_BUILD])
+
+    @strain_at_build.setter
+    def strain_at_build(self, value: float):
+        self.boundary.params[BP_STRAIN_AT_BUILD] = float(value)
+
     def _kernel_args(self):
         law = self.law
-        return (self.offsets, self.nbr, self.xi, self.x, self.v, self.w, self.radius, self.mass,
-                self.inv_mass, self.frozen, self.phase, law.law_i, law.law_f, law.friction,
-                law.damp, law.e_star, law.g_star, law.e_star_wall, law.g_star_wall,
-                self.boundary.params, self.dt, self.fbuf, self.tbuf, self.guard, self.walls,
-                self.xi_wall, self.wall_chunk)
+        return (self.offsets, self.nbr, self.image, self.shift, self.xi, self.x, self.v, self.w,
+                self.radius, self.mass, self.inv_mass, self.frozen, self.phase, law.law_i,
+                law.law_f, law.friction, law.damp, law.e_star, law.g_star, law.e_star_wall,
+                law.g_star_wall, self.boundary.params, self.dt, self.fbuf, self.tbuf,
+                self.guard, self.walls, self.xi_wall, self.wall_chunk)
 
     def _prime_forces(self):
         """Forces at the current state without moving (velocity Verlet needs them first)."""
         forces_now(self.chunks, *self._kernel_args())
-        integrate(self.threads, True, 0.0, False, self.dt, self.x, self.v, self.w, self.f,
+        integrate(self.chunks, True, 0.0, False, self.dt, self.x, self.v, self.w, self.f,
                   self.torque, self.fbuf, self.tbuf, self.mass, self.inv_mass, self.inv_inertia,
                   self.gravity, self.boundary.params, self.x0, self.report)
 
@@ -311,13 +329,13 @@ class Simulation(RigidGroupMixin):
             t0 = _time.perf_counter()
             steps, status = advance(
                 left, _INTEGRATORS[self.integrator], self.dt, self.chunks, self.offsets,
-                self.nbr, self.xi, self.x, self.v, self.w, self.f, self.torque, self.fbuf,
-                self.tbuf, self.radius, self.mass, self.inv_mass, self.inv_inertia, self.frozen,
-                self.phase, law.law_i, law.law_f, law.friction, law.damp, law.e_star,
-                law.g_star, law.e_star_wall, law.g_star_wall, self.boundary.params,
-                self.gravity, self.walls, self.xi_wall, self.wall_chunk, self.wall_force_table,
-                self.groups_table, self.members, self.group_start, self.group_acc, self.x0,
-                self.skin, self.strain_at_build, self.max_overlap_fraction, self.guard,
+                self.nbr, self.image, self.shift, self.xi, self.x, self.v, self.w, self.f,
+                self.torque, self.fbuf, self.tbuf, self.radius, self.mass, self.inv_mass,
+                self.inv_inertia, self.frozen, self.phase, law.law_i, law.law_f, law.friction,
+                law.damp, law.e_star, law.g_star, law.e_star_wall, law.g_star_wall,
+                self.boundary.params, self.gravity, self.walls, self.xi_wall, self.wall_chunk,
+                self.wall_force_table, self.groups_table, self.members, self.group_start,
+                self.group_acc, self.x0, self.skin, self.max_overlap_fraction, self.guard,
                 self.report)
             self.timings["advance_s"] += _time.perf_counter() - t0
             self.timings["steps"] += steps
@@ -380,8 +398,10 @@ class Simulation(RigidGroupMixin):
         order = np.argsort(self.id, kind="stable")
         row = np.empty(len(order), np.int64)
         row[order] = np.arange(len(order))
+        position, velocity = self.x[order], self.v[order]
+        self.boundary.wrap(position, velocity)  # the engine's own may be up to skin/2 outside
         particles = Particles(self.id[order], self.phase[order], self.radius[order],
-                              self.mass[order], self.x[order], self.v[order], self.w[order],
+                              self.mass[order], position, velocity, self.w[order],
                               self.frozen[order])
         contacts = Contacts(row[ci], row[cj], force, branch, point)
         walls = {}
