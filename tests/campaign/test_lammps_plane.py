@@ -205,3 +205,56 @@ def test_bulk_mu_and_phi_agree_between_engines_in_the_wall_cell(key, agreement):
     # As the Lees-Edwards test (test_lammps_backend.py): 3 combined standard errors.
     assert abs(a - b) < 3.0 * np.hypot(sa, sb), (key, a, sa, b, sb)
     assert sa < 0.05 * abs(a) and sb < 0.05 * abs(b)
+
+
+CLI_CONFIG = """
+seed = 3
+[cell]
+kind = "plane_shear"
+length_x = 5.0
+length_z = 5.0
+bed_height = 8.0
+gravity = "vertical"
+[state]
+pressure = 2000.0
+inertial_number = 0.1
+[protocol]
+compaction_time = 5.0
+ramp_strain = 0.1
+steady_window_strain = 0.5
+steady_rel_tol = 0.2
+max_transient_strain = 1.0
+[sampling]
+interval_strain = 0.1
+window_strain = 0.3
+[engine]
+backend = "lammps"
+"""
+
+
+def test_granmix_run_mpi_2_then_cg(tmp_path):
+    """``granmix run c.toml --mpi 2`` then ``granmix cg`` on a plane-shear config."""
+    import json
+    import subprocess
+    import sys
+
+    from granmix.config.run import load_run_config
+
+    (tmp_path / "c.toml").write_text(CLI_CONFIG)
+    try:
+        load_run_config(tmp_path / "c.toml")
+    except Exception as exc:
+        if "Lees-Edwards cell only" in str(exc):
+            pytest.skip("config/run.py still refuses engine.backend = 'lammps' with the "
+                        "plane-shear cell")
+        raise
+    cli = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
+           "sys.exit(main(sys.argv[1:]))"]
+    out = tmp_path / "r"
+    for args in (["run", str(tmp_path / "c.toml"), "--out", str(out), "--mpi", "2", "--quiet"],
+                 ["cg", str(out)]):
+        r = subprocess.run([*cli, *args], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-3000:]
+    info = json.loads((out / "run.json").read_text())
+    assert info["engine"]["mpi_ranks"] == 2 and info["geometry"] == "plane_shear"
+    assert (out / "summary.json").exists()

@@ -1,9 +1,11 @@
 """LAMMPS as a second engine of the protocol (``engine.backend = "lammps"``).
 
-:func:`run_lammps_experiment` runs the Lees-Edwards bulk cell of a RunConfig in LAMMPS (on
-``mpi`` MPI ranks) and writes the same outputs as the numba engine: ``snapshots.h5`` in granmix's
-format and ``run.json`` with the same keys, so coarse graining, fits and figures do not care which
-engine ran. Needs the optional ``lammps`` and ``mpich`` wheels (``pip install 'granmix[lammps]'``).
+:func:`run_lammps_experiment` runs a RunConfig's cell in LAMMPS (on ``mpi`` MPI ranks): the
+plane-shear cell (frozen bottom plate, rigid servo-driven top plate, gravity; plane.py) or the
+Lees-Edwards bulk cell (protocol.py), and writes the same outputs as the numba engine:
+``snapshots.h5`` in granmix's format and ``run.json`` with the same keys, so coarse graining,
+fits and figures do not care which engine ran. Needs the optional ``lammps`` and ``mpich``
+wheels (``pip install 'granmix[lammps]'``).
 """
 
 from granmix.campaign.lammps_backend.env import lammps_status, mpiexec, preload_mpi
