@@ -9,7 +9,12 @@ the bed's mean x velocity stop drifting and the gap ten times tighter, sampling.
 inside LAMMPS on every step (script.py: ``fix rigid`` + ``addforce`` + ``viscous``); Python only
 changes the drive between chunks. A chunk's stresses are the means over its steps of the contact
 force on the top plate (``fix ave/time`` every step, ``ave running``), as granmix's
-``group_mean_force``.
+``group_mean_force``; LAMMPS' ``fix ave/time`` also takes the sample of the run's set-up (the
+chunk's first state, forces re-evaluated): n + 1 samples for n steps, where granmix takes n
+(measured; a 1 / n weight, n >= several hundred steps per chunk).
+The tangential springs restart from zero by ``pair_style none`` and the pair lines again
+(measured: the mean tangential force of a compacted bed drops from 1.4e-2 N to 2e-4 N, the
+dashpot alone).
 """
 
 from __future__ import annotations

@@ -144,6 +144,11 @@ def plane_setup_commands(data_file: str | os.PathLike, pair_lines: list[str], *,
     - plate-plate pairs are excluded from the neighbour lists (granmix leaves them out too).
 
     ``groups`` maps BOTTOM, TOP, TOP_FACE, BOTTOM_FACE to LAMMPS atom IDs.
+
+    Departure from the numba engine: against a top-plate grain, LAMMPS' pair styles take
+    m* = m M / (m + M) with M the rigid body's mass (``fix rigid``), where granmix takes m
+    (infinite plate mass, SPEC.md 2); the dashpot of those pairs is sqrt(M / (m + M)) weaker:
+    1 % for a 48-grain plate, 0.1 % for 374. The bottom plate (``fix freeze``) has m* = m.
     """
     n_top = len(groups[TOP])
     g = np.asarray(gravity, dtype=np.float64)
