@@ -79,7 +79,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--warmup", type=int, default=500)
     parser.add_argument("--steps", type=int, default=None,
-                        help="timed steps per repeat (default: 1e7 / N, at least 300)")
+                        help="timed steps per repeat (default: 2e7 / N, at least 500)")
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
     ok, why = lammps_status()
@@ -99,7 +99,7 @@ def main(argv=None) -> dict:
         tmp = Path(tmp)
         for case in args.cases:
             cell = tiled_plane_cell(base, V, *TILES[case])
-            steps = args.steps or max(300, int(1e7 // cell.n_free // 100 * 100))
+            steps = args.steps or max(500, int(2e7 // cell.n_free // 100 * 100))
             timing = {"steps": steps, "repeats": args.repeats, "warmup": args.warmup}
             for cores in (1, 2):
                 g = time_numba_plane(cell, V, threads=cores, **timing)
