@@ -150,3 +150,29 @@ def test_neighbour_list_overflow_regrows(kit):
     assert expected > 8 * len(p)
     assert sim.n_pairs == expected
     sim.run(200)  # and runs
+
+
+def test_chunk_count_changes_round_off_only_and_threads_change_nothing(kit):
+    """Force chunks split the pair list with private buffers; the rows a chunk's pairs spill
+    into other chunks are handed over by the integrator. A sheared dense Lees-Edwards gas of
+    216 grains, 400 steps: 1, 2, 3 and 5 chunks agree to
+    round-off (a lost or doubled spill would shift forces by O(1)), and 3 chunks on 1 or 2
+    threads are bit-identical."""
+    mix = kit.mono()
+    law = kit.law_for(mix, 1e5)
+    frames = {}
+    for chunks, threads in ((1, 1), (2, 2), (3, 1), (3, 2), (5, 2)):
+        state, box = kit.lattice_gas(6, 0.55, seed=9, speed=0.5, y="lees_edwards",
+                                     shear_rate=30.0)
+        sim = kit.Simulation(state, box, law, threads=threads, chunks=chunks)
+        sim.run(400)
+        assert sim.mean_contact_number() > 1.0  # contacts carry the test, not free flight
+        frames[chunks, threads] = sim.frame()
+    ref = frames[1, 1].particles
+    scale = np.abs(ref.velocity).max()
+    for key, fr in frames.items():
+        # 400 steps of a chaotic gas amplify 1e-16 differences to ~1e-13 relative at most
+        np.testing.assert_allclose(fr.particles.velocity, ref.velocity, rtol=0,
+                                   atol=1e-9 * scale, err_msg=str(key))
+    a, b = frames[3, 1].particles, frames[3, 2].particles
+    assert np.array_equal(a.position, b.position) and np.array_equal(a.omega, b.omega)

@@ -77,8 +77,8 @@ def kernel_split(sim, steps: int = 500, blocks: int = 5) -> dict[str, float]:
         t_force = fastest(lambda: forces_now(copy.chunks, *args))
         tail = (copy.fbuf, copy.tbuf, copy.mass, copy.inv_mass, copy.inv_inertia, copy.gravity,
                 copy.boundary.params, copy.x0, copy.report)
-        head = (copy.chunks, True, 1.0, True, copy.dt, copy.x, copy.v, copy.w, copy.f,
-                copy.torque)
+        head = (copy.chunks, copy.spill_start, copy.spill, True, 1.0, True, copy.dt, copy.x,
+                copy.v, copy.w, copy.f, copy.torque)
         t_int = fastest(lambda: integrate(*head, *tail))
     except Exception:  # noqa: BLE001 - a diagnostic only; the benchmark goes on without it
         return {}

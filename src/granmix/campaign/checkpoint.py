@@ -53,7 +53,7 @@ _NAME = re.compile(r"^ckpt-(\d{6,})\.h5$")
 #: room for the snapshot file to keep growing).
 DISK_RESERVE_BYTES = 4 << 20
 _SCALARS = {"time": float, "step_count": int, "strain_at_build": float, "dt": float,
-            "skin": float, "integrator": str, "threads": int}
+            "skin": float, "integrator": str, "threads": int, "chunks": int}
 
 
 class CheckpointFormatError(InputError):

@@ -93,7 +93,8 @@ def threading_layer() -> str:
         box = np.zeros(BP_SIZE)
         box[3:6] = 1.0
         one3 = np.zeros((1, 3))
-        integrate(np.array([0, 1]), True, 0.0, False, 0.0, one3, one3.copy(), one3.copy(),
+        integrate(np.array([0, 1]), np.zeros(2, np.int64), np.zeros(0, np.int64), True, 0.0,
+                  False, 0.0, one3, one3.copy(), one3.copy(),
                   one3.copy(), one3.copy(), np.zeros((1, 1, 3)), np.zeros((1, 1, 3)),
                   np.ones(1), np.ones(1), np.ones(1), np.zeros(3), box, one3.copy(),
                   np.zeros((1, 3)))

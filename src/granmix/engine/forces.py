@@ -1,8 +1,11 @@
 """Force kernels: grain pairs from the half list, and planar walls.
 
 Parallel over ``n_chunks`` contiguous row ranges; each chunk accumulates into its own private
-force/torque buffer ``fbuf[t]`` (no atomics), and the integrator sums the buffers in chunk order,
-so results are bit-identical for a given chunk (thread) count.
+force/torque buffer ``fbuf[t]`` (no atomics): the pair kernel first zeroes the chunk's own rows,
+the pairs then write its own rows and a few rows of later chunks (``spill``, see
+:func:`granmix.engine.neighbours.spill_rows`), and the integrator moves each spilled entry
+into its owner's buffer, in chunk order, so results are bit-identical for a given chunk
+(thread) count.
 """
 
 from __future__ import annotations
@@ -49,6 +52,10 @@ def pair_forces(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, inv_mas
         worst_i = -1
         worst_j = -1
         virial = 0.0
+        for i in range(chunks[t], chunks[t + 1]):  # spilled rows were emptied by the integrator
+            for a in range(3):
+                fbuf[t, i, a] = 0.0
+                tbuf[t, i, a] = 0.0
         for i in range(chunks[t], chunks[t + 1]):
             xi_x, xi_y, xi_z = x[i, 0], x[i, 1], x[i, 2]
             ri = radius[i]

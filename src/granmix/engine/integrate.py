@@ -1,6 +1,7 @@
 """Time integration: symplectic Euler (MFIX default) and velocity Verlet, translation + rotation.
 
-One kernel does any of: reduce the chunk force buffers into ``f``/``torque`` (in chunk order),
+One kernel does any of: reduce the chunk force buffers into ``f``/``torque`` (each chunk first
+moves the entries other chunks spilled into its rows into its own buffer, in chunk order),
 kick (``v += kick dt a``, ``w += kick dt T/I``), drift (``x += dt v``). Positions are not
 wrapped here: between neighbour builds a grain may leave the box by up to half the skin, and the
 pair kernel uses the images fixed at the build (:mod:`granmix.engine.images`); the rebuild wraps
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from granmix.engine.boundary import BP_SERVO_ON
@@ -29,8 +31,8 @@ REPORT_MAX_DISP2, REPORT_NAN, REPORT_KINETIC_YY = 0, 1, 2
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def integrate(chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf, tbuf, mass,
-              inv_mass, inv_inertia, gravity, box, x0, report):
+def integrate(chunks, spill_start, spill, do_reduce, kick, do_drift, dt, x, v, w, f, torque,
+              fbuf, tbuf, mass, inv_mass, inv_inertia, gravity, box, x0, report):
     """One integration stage over the rows of each chunk (see module docstring).
 
     ``report[t]`` receives the chunk's largest squared displacement since the last build, a
@@ -38,7 +40,6 @@ def integrate(chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf, t
     servo on, the kinetic sum m v_y^2.
     """
     n_chunks = chunks.shape[0] - 1
-    n_buf = fbuf.shape[0]
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     want_kinetic = box[BP_SERVO_ON] != 0.0
     hdt = kick * dt
@@ -46,25 +47,28 @@ def integrate(chunks, do_reduce, kick, do_drift, dt, x, v, w, f, torque, fbuf, t
         max_d2 = 0.0
         sum_d2 = 0.0  # non-finite iff some drifted position is (one add instead of six tests)
         kin = 0.0
-        for i in range(chunks[t], chunks[t + 1]):
+        lo, hi = chunks[t], chunks[t + 1]
+        if do_reduce:
+            for b in range(n_chunks):
+                if b == t:
+                    continue
+                # the sorted spill of chunk b, restricted to this chunk's rows
+                rows = spill[spill_start[b]:spill_start[b + 1]]
+                first = spill_start[b] + np.searchsorted(rows, lo)
+                for m in range(first, spill_start[b + 1]):
+                    i = spill[m]
+                    if i >= hi:
+                        break
+                    for a in range(3):
+                        fbuf[t, i, a] += fbuf[b, i, a]
+                        tbuf[t, i, a] += tbuf[b, i, a]
+                        fbuf[b, i, a] = 0.0  # moved: a second reduce adds nothing
+                        tbuf[b, i, a] = 0.0
+        for i in range(lo, hi):
             if do_reduce:
-                sx = sy = sz = 0.0
-                qx = qy = qz = 0.0
-                for b in range(n_buf):
-                    sx += fbuf[b, i, 0]
-                    sy += fbuf[b, i, 1]
-                    sz += fbuf[b, i, 2]
-                    qx += tbuf[b, i, 0]
-                    qy += tbuf[b, i, 1]
-                    qz += tbuf[b, i, 2]
-                    fbuf[b, i, 0] = 0.0
-                    fbuf[b, i, 1] = 0.0
-                    fbuf[b, i, 2] = 0.0
-                    tbuf[b, i, 0] = 0.0
-                    tbuf[b, i, 1] = 0.0
-                    tbuf[b, i, 2] = 0.0
-                f[i, 0], f[i, 1], f[i, 2] = sx, sy, sz
-                torque[i, 0], torque[i, 1], torque[i, 2] = qx, qy, qz
+                for a in range(3):
+                    f[i, a] = fbuf[t, i, a]
+                    torque[i, a] = tbuf[t, i, a]
             if kick != 0.0:
                 im = inv_mass[i]
                 gm = mass[i] * im

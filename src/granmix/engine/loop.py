@@ -98,8 +98,8 @@ def update_groups(dt, f, v, groups, members, group_start, group_acc):
 
 
 @njit(cache=True)
-def advance(n_steps, integrator, dt, chunks, offsets, nbr, image, shift, xi, x, v, w, f, torque,
-            fbuf, tbuf,
+def advance(n_steps, integrator, dt, chunks, spill_start, spill, offsets, nbr, image, shift, xi,
+            x, v, w, f, torque, fbuf, tbuf,
             radius, mass, inv_mass, inv_inertia, frozen, phase, law_i, law_f, friction, damp,
             e_star, g_star, e_star_wall, g_star_wall, box, gravity, walls, xi_wall, wall_chunk,
             wall_force, groups, members, group_start, group_acc, x0, skin, max_overlap, guard,
@@ -109,22 +109,22 @@ def advance(n_steps, integrator, dt, chunks, offsets, nbr, image, shift, xi, x, 
     for s in range(n_steps):
         if integrator == INTEGRATOR_VERLET:
             _advance_offset(box, dt, lx)
-            integrate(chunks, False, 0.5, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
-                      inv_mass, inv_inertia, gravity, box, x0, report)
+            integrate(chunks, spill_start, spill, False, 0.5, True, dt, x, v, w, f, torque, fbuf,
+                      tbuf, mass, inv_mass, inv_inertia, gravity, box, x0, report)
             forces_now(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, mass, inv_mass,
                        frozen, phase, law_i, law_f, friction, damp, e_star, g_star, e_star_wall,
                        g_star_wall, box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
             # The report of the drift stage must survive: use a kick-only pass with no drift.
             max_d2, bad, kinetic = _read_report(report)
-            integrate(chunks, True, 0.5, False, dt, x, v, w, f, torque, fbuf, tbuf, mass,
-                      inv_mass, inv_inertia, gravity, box, x0, report)
+            integrate(chunks, spill_start, spill, True, 0.5, False, dt, x, v, w, f, torque, fbuf,
+                      tbuf, mass, inv_mass, inv_inertia, gravity, box, x0, report)
         else:
             forces_now(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, mass, inv_mass,
                        frozen, phase, law_i, law_f, friction, damp, e_star, g_star, e_star_wall,
                        g_star_wall, box, dt, fbuf, tbuf, guard, walls, xi_wall, wall_chunk)
             _advance_offset(box, dt, lx)
-            integrate(chunks, True, 1.0, True, dt, x, v, w, f, torque, fbuf, tbuf, mass,
-                      inv_mass, inv_inertia, gravity, box, x0, report)
+            integrate(chunks, spill_start, spill, True, 1.0, True, dt, x, v, w, f, torque, fbuf,
+                      tbuf, mass, inv_mass, inv_inertia, gravity, box, x0, report)
             max_d2, bad, kinetic = _read_report(report)
         for m in range(walls.shape[0]):
             fx = fy = fz = 0.0

@@ -186,6 +186,47 @@ def insert_history(a, b, springs, offsets, nbr, image, xi):
     return lost
 
 
+@njit(cache=True)
+def spill_rows(chunks, offsets, nbr):
+    """Rows outside its own range that each chunk's pairs write (the ``j`` of a half list).
+
+    Returns ``(spill_start, spill)``: chunk t's sorted rows are
+    ``spill[spill_start[t]:spill_start[t + 1]]``. The integrator adds exactly these entries of
+    the other chunks' force buffers to a chunk's own rows, so no thread reads the (zero) rest of
+    another thread's buffer (cross-core cache traffic: ~20 us per step at N = 4000, 2 threads).
+    """
+    n_chunks = chunks.shape[0] - 1
+    n = offsets.shape[0] - 1
+    mark = np.full(n, -1, dtype=np.int64)
+    count = np.zeros(n_chunks + 1, dtype=np.int64)
+    for t in range(n_chunks):
+        _mark_spill(chunks, offsets, nbr, t, mark)
+        for j in range(n):
+            if mark[j] == t:
+                count[t + 1] += 1
+    for t in range(n_chunks):
+        count[t + 1] += count[t]
+    spill = np.empty(count[n_chunks], dtype=np.int64)
+    mark[:] = -1
+    for t in range(n_chunks):
+        _mark_spill(chunks, offsets, nbr, t, mark)
+        m = count[t]
+        for j in range(n):  # ascending rows
+            if mark[j] == t:
+                spill[m] = j
+                m += 1
+    return count, spill
+
+
+@njit(cache=True)
+def _mark_spill(chunks, offsets, nbr, t, mark):
+    for i in range(chunks[t], chunks[t + 1]):
+        for k in range(offsets[i], offsets[i + 1]):
+            j = nbr[k]
+            if j < chunks[t] or j >= chunks[t + 1]:
+                mark[j] = t
+
+
 def balanced_chunks(offsets: np.ndarray, n_chunks: int) -> np.ndarray:
     """Row ranges of ``n_chunks`` chunks with about equal work (pairs + rows), int64 (n+1,)."""
     n = len(offsets) - 1

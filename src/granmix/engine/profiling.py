@@ -33,8 +33,8 @@ def profile_steps(sim, n_steps: int) -> dict:
         forces_now(sim.chunks, *args)
         t1 = _time.perf_counter()
         _advance_offset(box, sim.dt, box[BP_L])
-        integrate(sim.chunks, True, 1.0, True, sim.dt, sim.x, sim.v, sim.w, sim.f,
-                  sim.torque, sim.fbuf, sim.tbuf, sim.mass, sim.inv_mass,
+        integrate(sim.chunks, sim.spill_start, sim.spill, True, 1.0, True, sim.dt, sim.x, sim.v,
+                  sim.w, sim.f, sim.torque, sim.fbuf, sim.tbuf, sim.mass, sim.inv_mass,
                   sim.inv_inertia, sim.gravity, box, sim.x0, sim.report)
         if len(sim.groups):
             update_groups(sim.dt, sim.f, sim.v, sim.groups_table, sim.members,

@@ -50,6 +50,7 @@ from granmix.engine.neighbours import (
     cell_counts,
     collect_history,
     insert_history,
+    spill_rows,
 )
 from granmix.engine.observe import contact_list, count_contacts
 from granmix.engine.restart import export_arrays, restore_arrays
@@ -76,8 +77,10 @@ class Simulation(RigidGroupMixin):
     gravity : (3,) [m/s^2]
     integrator : 'euler' (symplectic Euler, MFIX default) | 'verlet' (velocity Verlet)
     skin : Verlet skin [m]; default 0.1 x the mean diameter of the free grains
-    threads : number of threads (= force chunks; results are bit-identical for a given value);
-        default ``min(numba.get_num_threads(), N // 2000)``, at least 1
+    threads : number of threads; default ``min(numba.get_num_threads(), N // 2000)``, at least 1
+    chunks : number of force chunks (row ranges with private force buffers), default
+        ``threads``. The arithmetic depends on the chunk count only: runs with the same chunks
+        are bit-identical whatever the thread count (fewer threads than chunks is slower).
     max_overlap_fraction : the run stops with InstabilityError when an overlap exceeds this
         fraction of the smaller diameter (default 0.05)
     groups : rigid groups, index k for particles with ``state.group == k``
@@ -87,6 +90,7 @@ class Simulation(RigidGroupMixin):
     def __init__(self, state: State, boundary: Boundary, law: CompiledLaw, dt: float | None = None,
                  *, gravity=(0.0, 0.0, 0.0), integrator: str = "euler",
                  skin: float | None = None, threads: int | None = None,
+                 chunks: int | None = None,
                  max_overlap_fraction: float = 0.05, groups: Sequence[RigidGroup] = (),
                  box_servo: BoxServo | None = None, _restore: dict | None = None):
         if integrator not in _INTEGRATORS:
@@ -110,6 +114,9 @@ class Simulation(RigidGroupMixin):
         self.threads = int(threads or auto)
         if not 1 <= self.threads <= numba.config.NUMBA_NUM_THREADS:
             raise InputError("threads", threads, f"1..{numba.config.NUMBA_NUM_THREADS}")
+        self.n_chunks = int(chunks or self.threads)
+        if not 1 <= self.n_chunks <= max(1, len(state)):
+            raise InputError("chunks", chunks, f"1..{len(state)} (the number of particles)")
         free = ~state.frozen
         d_free = 2.0 * state.radius[free] if free.any() else 2.0 * state.radius
         self.skin = float(0.1 * d_free.mean() if skin is None else skin)
@@ -223,7 +230,7 @@ class Simulation(RigidGroupMixin):
         self.xi_wall = np.zeros((n, len(self.walls), 3))
         self.x0 = pos.copy()
         self.shift = new_shift_table()
-        nch = self.threads
+        nch = self.n_chunks
         self.fbuf = np.zeros((nch, n, 3))
         self.tbuf = np.zeros((nch, n, 3))
         self.guard = np.zeros((nch, 4))
@@ -259,7 +266,7 @@ class Simulation(RigidGroupMixin):
         insert_history(a, b, springs, self.offsets, self.nbr, self.image, self.xi)
         self.x0 = self.x.copy()
         params[BP_LY_AT_BUILD] = params[BP_L + 1]
-        self.chunks = balanced_chunks(self.offsets, self.threads)
+        self._partition()
         self.members = np.nonzero(self.group >= 0)[0]
         self.members = self.members[np.argsort(self.group[self.members], kind="stable")]
         counts = np.bincount(self.group[self.members], minlength=len(self.groups))
@@ -267,6 +274,14 @@ class Simulation(RigidGroupMixin):
         self.timings["neighbour_s"] += _time.perf_counter() - t0
         if not first:
             self.timings["rebuilds"] += 1
+
+    def _partition(self):
+        """Row ranges of the chunks and the rows each spills into (after a build or restore);
+        the force buffers start empty (their rows may now belong to other chunks)."""
+        self.chunks = balanced_chunks(self.offsets, self.n_chunks)
+        self.spill_start, self.spill = spill_rows(self.chunks, self.offsets, self.nbr)
+        self.fbuf[:] = 0.0
+        self.tbuf[:] = 0.0
 
     def _allocate_list(self, capacity: int):
         """Neighbour-list arrays for ``capacity`` pairs: j, image code, tangential spring."""
@@ -294,9 +309,10 @@ class Simulation(RigidGroupMixin):
     def _prime_forces(self):
         """Forces at the current state without moving (velocity Verlet needs them first)."""
         forces_now(self.chunks, *self._kernel_args())
-        integrate(self.chunks, True, 0.0, False, self.dt, self.x, self.v, self.w, self.f,
-                  self.torque, self.fbuf, self.tbuf, self.mass, self.inv_mass, self.inv_inertia,
-                  self.gravity, self.boundary.params, self.x0, self.report)
+        integrate(self.chunks, self.spill_start, self.spill, True, 0.0, False, self.dt, self.x,
+                  self.v, self.w, self.f, self.torque, self.fbuf, self.tbuf, self.mass,
+                  self.inv_mass, self.inv_inertia, self.gravity, self.boundary.params, self.x0,
+                  self.report)
 
     # ----------------------------------------------------------------- running
     def run(self, n_steps: int, callback: Callable[[Simulation], None] | None = None,
@@ -328,7 +344,8 @@ class Simulation(RigidGroupMixin):
         while left > 0:
             t0 = _time.perf_counter()
             steps, status = advance(
-                left, _INTEGRATORS[self.integrator], self.dt, self.chunks, self.offsets,
+                left, _INTEGRATORS[self.integrator], self.dt, self.chunks, self.spill_start,
+                self.spill, self.offsets,
                 self.nbr, self.image, self.shift, self.xi, self.x, self.v, self.w, self.f,
                 self.torque, self.fbuf, self.tbuf, self.radius, self.mass, self.inv_mass,
                 self.inv_inertia, self.frozen, self.phase, law.law_i, law.law_f, law.friction,
@@ -443,4 +460,5 @@ class Simulation(RigidGroupMixin):
         kwargs.setdefault("dt", float(data["dt"]))
         kwargs.setdefault("skin", float(data["skin"]))
         kwargs.setdefault("integrator", str(data["integrator"]))
+        kwargs.setdefault("chunks", int(data.get("chunks", data["threads"])))
         return cls(state, boundary, law, _restore=data, **kwargs)
