@@ -241,13 +241,7 @@ def test_granmix_run_mpi_2_then_cg(tmp_path):
     from granmix.config.run import load_run_config
 
     (tmp_path / "c.toml").write_text(CLI_CONFIG)
-    try:
-        load_run_config(tmp_path / "c.toml")
-    except Exception as exc:
-        if "Lees-Edwards cell only" in str(exc):
-            pytest.skip("config/run.py still refuses engine.backend = 'lammps' with the "
-                        "plane-shear cell")
-        raise
+    assert load_run_config(tmp_path / "c.toml").cell.kind == "plane_shear"
     cli = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
            "sys.exit(main(sys.argv[1:]))"]
     out = tmp_path / "r"

@@ -129,7 +129,7 @@ class EngineConfig(_Section):
 
     backend: Literal["numba", "lammps"] = Field(
         "numba", description="DEM engine: granmix's numba engine, or LAMMPS (the lammps extra; "
-                             "Lees-Edwards cell only for now)")
+                             "either cell)")
     mpi: int = Field(1, ge=1, le=4096, description="MPI ranks of the lammps backend [-]")
     dt_factor: float = Field(50.0, ge=10.0, le=1e4,
                              description="dt = t_c / dt_factor [-]; at least 10: a time step "
@@ -192,9 +192,6 @@ class RunConfig(_Section):
         for name in ("length_x", "length_z"):
             if getattr(self.cell, name) * mix.D43 < 2.0 * mix.d_max:
                 raise ValueError(f"cell.{name} must hold at least 2 of the largest grains")
-        if self.engine.backend == "lammps" and self.cell.kind != "lees_edwards":
-            raise ValueError("engine.backend = 'lammps' runs the Lees-Edwards cell only "
-                             "(cell.kind = 'lees_edwards')")
         if self.engine.contact.normal == "hertz":
             raise ValueError("engine.contact.normal = 'hertz' is available from the Python API "
                              "(granmix.engine.ContactLaw with youngs_modulus and an explicit dt), "
