@@ -42,9 +42,12 @@ def main(job_path: str) -> None:
                             **values})
     for line in job.get("after", []):
         lmp.command(line)
-    lmp.close()
     if rank == 0 and job.get("result"):
-        Path(job["result"]).write_text(json.dumps(out, indent=1))
+        # Before close(): a rank lost while MPI shuts down must not lose the measurement.
+        tmp = Path(job["result"] + ".part")
+        tmp.write_text(json.dumps(out, indent=1))
+        tmp.replace(job["result"])
+    lmp.close()
 
 
 if __name__ == "__main__":
