@@ -100,17 +100,21 @@ def test_restart_continues_bit_identically(kit):
     assert a.box.xy_offset == b.box.xy_offset
 
 
-def test_half_list_matches_brute_force_polydisperse_le(kit):
-    """Size ratio 3, Lees-Edwards with an offset: every pair within R_i + R_j + skin (images
-    resolved) is in the half list exactly once, and nothing else is."""
+@pytest.mark.parametrize("y, length, n", [("lees_edwards", 0.06, 300),
+                                           ("lees_edwards", 0.0135, 40),
+                                           ("periodic", 0.02, 80),
+                                           ("bounded", 0.06, 300)])
+def test_half_list_matches_brute_force_polydisperse_le(kit, y, length, n):
+    """Size ratio 3, Lees-Edwards with an offset (also a box only two cells wide, where the
+    stencil visits a cell twice, and plain periodic / bounded y): every pair within
+    R_i + R_j + skin (images resolved) is in the half list exactly once, and nothing else is."""
     rng = np.random.default_rng(11)
-    n = 300
-    length = 0.06
     radius = rng.choice([0.001, 0.003], n)
     pos = rng.uniform(0, length, (n, 3))
     state = kit.State.from_arrays(pos, radius, density=1000.0)
-    box = kit.Boundary([0, 0, 0], [length] * 3, y="lees_edwards", shear_rate=1.0,
-                       xy_offset=0.37 * length)
+    sheared = y == "lees_edwards"
+    box = kit.Boundary([0, 0, 0], [length] * 3, y=y, shear_rate=1.0 if sheared else 0.0,
+                       xy_offset=0.37 * length if sheared else 0.0)
     mix = kit.mono()
     sim = kit.Simulation(state, box, kit.law_for(mix, 1e5), dt=1e-7, skin=0.0005,
                          max_overlap_fraction=0.99)
@@ -129,7 +133,7 @@ def test_half_list_matches_brute_force_polydisperse_le(kit):
     ii, jj = np.nonzero(np.triu(dist < cut, k=1))
     expected = {tuple(sorted((int(p.id[a]), int(p.id[b])))) for a, b in zip(ii, jj, strict=True)}
     assert found == expected
-    assert len(expected) > 50
+    assert len(expected) > n // 6
 
 
 def test_openmp_threading_layer_selected():

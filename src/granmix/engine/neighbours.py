@@ -69,6 +69,7 @@ def build_half_list(x, radius, frozen, cell_of, box, ncell, skin, offsets, nbr, 
     for c in range(ncells):
         start[c + 1] += start[c]
     lx, ly, lz = box[BP_L], box[BP_L + 1], box[BP_L + 2]
+    ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz  # multiply, not divide, per candidate pair
     y_periodic = box[BP_Y_PERIODIC] != 0.0
     offset = box[BP_OFFSET]
     small = ncell[0] < 3 or ncell[1] < 3 or ncell[2] < 3
@@ -99,19 +100,24 @@ def build_half_list(x, radius, frozen, cell_of, box, ncell, skin, offsets, nbr, 
                 for dzc in range(-1, 2):
                     cz2 = (cz + dzc) % ncell[2]
                     c2 = (cx2 * ncell[1] + cy2) * ncell[2] + cz2
-                    for j in range(start[c2], start[c2 + 1]):
-                        if j <= i or (frozen[i] and frozen[j]):
+                    # Rows are sorted by cell: a lower cell holds only j < i, a higher one only
+                    # j > i, so half the stencil is skipped without looking at its grains.
+                    if c2 < c:
+                        continue
+                    first = i + 1 if c2 == c else start[c2]
+                    for j in range(first, start[c2 + 1]):
+                        if frozen[i] and frozen[j]:
                             continue
                         dx = x[j, 0] - x[i, 0]
                         dy = x[j, 1] - x[i, 1]
                         dz = x[j, 2] - x[i, 2]
                         iy = 0.0
                         if y_periodic:
-                            iy = np.rint(dy / ly)
+                            iy = np.rint(dy * ily)
                             dy -= iy * ly
                             dx -= iy * offset
-                        ix = np.rint(dx / lx)
-                        iz = np.rint(dz / lz)
+                        ix = np.rint(dx * ilx)
+                        iz = np.rint(dz * ilz)
                         dx -= lx * ix
                         dz -= lz * iz
                         rc = radius[i] + radius[j] + skin
