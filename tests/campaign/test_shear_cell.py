@@ -68,12 +68,16 @@ def _bulk_profile(out):
 
 
 def test_bulk_velocity_profile_is_linear_without_gravity(example_run):
+    """R^2 of a straight line through the bulk CG velocity profile. The wall cell's profile is
+    slightly steeper under the servo-driven top plate, and the run is chaotic: measured on the
+    example with seeds 1-5, R^2 = 0.977, 0.984, 0.989, 0.997, 0.989; a localised or plug flow
+    gives well under 0.9. Hence 0.97."""
     _, out = example_run
     ds, info, y, vx = _bulk_profile(out)
     coef = np.polyfit(y, vx, 1)
     resid = vx - np.polyval(coef, y)
     r2 = 1.0 - resid.var() / vx.var()
-    assert r2 > 0.98
+    assert r2 > 0.97
     # Velocity increases towards the moving top plate.
     assert coef[0] > 0
 
@@ -165,7 +169,11 @@ window_strain = 2.0
 
 def test_lees_edwards_bulk_cell_sets_I_and_holds_P(tmp_path):
     """The wall-free cell imposes gammadot directly: the measured bulk I equals the target
-    within 10 % (measured 0.103 for 0.1) and the box servo holds sigma_yy within 1 %."""
+    within 10 % (measured 0.101-0.103 for 0.1) and the box servo holds sigma_yy within 1 %;
+    the CG sigma_yy of the bulk is P within 3 % (measured, seeds 2-3: 0.990-1.004 P). The
+    mean stress P = tr(sigma)/3 lies below sigma_yy by the normal-stress differences
+    (sigma_zz = 0.83-0.90 P here) and fluctuates in this ~200-grain box: measured 1833-1940 Pa,
+    hence (0.85, 1.02) P."""
     cfg = tmp_path / "le.toml"
     cfg.write_text(LEES_EDWARDS)
     out = tmp_path / "le"
@@ -176,4 +184,7 @@ def test_lees_edwards_bulk_cell_sets_I_and_holds_P(tmp_path):
     assert info["geometry"] == "lees_edwards" and info["n_wall_particles"] == 0
     assert info["pressure_error"] < 0.01
     assert summary["I"]["value"] == pytest.approx(0.1, rel=0.1)
-    assert summary["P"]["value"] == pytest.approx(2000.0, rel=0.05)
+    ds = xr.open_dataset(out / "profiles.nc")
+    bulk = ds["analysed"].values.astype(bool)
+    assert ds["stress"].values[bulk][:, 1, 1].mean() == pytest.approx(2000.0, rel=0.03)
+    assert 0.85 * 2000.0 < summary["P"]["value"] < 1.02 * 2000.0

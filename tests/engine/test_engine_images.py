@@ -43,8 +43,8 @@ def test_pair_images_follow_a_sheared_box_through_offset_wraps(kit):
     """Lees-Edwards shear fast enough that the image offset wraps (passes Lx/2) twice: at every
     sample, between and right after rebuilds, each listed pair's separation equals the minimum
     image of the current positions (round-off only), although positions are wrapped only at
-    rebuilds; no grain is ever more than half the skin outside the box, and frames are
-    wrapped into it."""
+    rebuilds; no grain is ever more than half the skin outside the box in y and z (in x the mean
+    shear flow may carry it further: engine.skin), and frames are wrapped into it."""
     mix = kit.mono(e=0.6, mu=0.5)
     law = kit.law_for(mix, 1e4)
     state, box = kit.lattice_gas(6, 0.5, seed=3, speed=0.05, y="lees_edwards")
@@ -59,7 +59,7 @@ def test_pair_images_follow_a_sheared_box_through_offset_wraps(kit):
         ref, _ = sim.boundary.minimum_image(sim.x[j] - sim.x[i])
         worst_error = max(worst_error, float(np.abs(sep - ref).max()))
         lo, hi = sim.boundary.lo, sim.boundary.hi
-        outside = np.maximum(lo - sim.x, sim.x - hi).max()
+        outside = np.maximum(lo - sim.x, sim.x - hi)[:, 1:].max()
         worst_outside = max(worst_outside, float(outside))
         wraps += sim.boundary.xy_offset < last
         last = sim.boundary.xy_offset

@@ -27,17 +27,22 @@ Design notes
 - Sign convention (MFIX): ``v_rel = v_i - v_j + (a_i w_i + a_j w_j) x n``, n from i to j; SPEC.md
   writes ``v_j - v_i`` for the translational part, which is a typo (the dashpot would attract).
 - Neighbours: cell list (cells >= 2 R_max + skin) + CSR Verlet half list with per-pair cutoff
-  ``R_i + R_j + skin``; rebuilt when ``2 max|x - x0| + |Δ LE offset| > skin``; particles sorted
-  by cell at each rebuild (ids move with them; frames are in id order); fixed capacity with
-  overflow detection and regrowth. Tangential springs live in a table aligned with the list and
-  are carried across rebuilds and periodic / Lees-Edwards wraps (keyed by the pair, sign flipped
+  ``R_i + R_j + skin``; each pair's periodic image fixed at the build (one byte, ``images.py``;
+  positions are wrapped only at builds, as LAMMPS' ghosts); rebuilt when the displacements
+  relative to the fitted mean shear flow could have spent the skin (``skin.py``: a bound, any
+  reference is safe; 3.5x fewer builds than ``2 max|x - x0| > skin`` on the shear-LE bench);
+  particles sorted by cell at each rebuild (ids move with them; frames are in id order and
+  wrapped); fixed capacity with overflow detection and regrowth. Tangential springs live in a
+  table aligned with the list and are carried across rebuilds (keyed by the pair, sign flipped
   when the pair's order flips).
 - Lees-Edwards: the offset is wrapped into [-Lx/2, Lx/2); crossing y shifts x by the offset and
   vx by -/+ gammadot Ly (LAMMPS ``remap v``).
-- Parallelism: ``n_chunks = threads`` contiguous row ranges balanced by pair count, one private
-  force/torque buffer per chunk, reduced in chunk order inside the integrator: no atomics and
-  bit-identical results for a given thread count. The OpenMP threading layer is selected here
-  (about 4 us per parallel region against about 200 us for TBB, DESIGN.md).
+- Parallelism: ``chunks`` (default ``threads``) contiguous row ranges balanced by pair count,
+  one private force/torque buffer per chunk; the integrator hands each chunk the rows other
+  chunks' pairs spilled into (``neighbours.spill_rows``), in chunk order: no atomics and
+  bit-identical results for a given chunk count, whatever the thread count. The OpenMP
+  threading layer is selected here (about 4 us per parallel region against about 200 us for
+  TBB, DESIGN.md).
 - Integrators: symplectic Euler (MFIX default) and velocity Verlet; many steps per compiled call
   (``loop.advance``), so Python runs only between rebuilds and callbacks. With forces
   evaluated at the latest velocities the two produce the same positions (leapfrog

@@ -1,7 +1,8 @@
 """Periodic images fixed per pair at each neighbour build (as LAMMPS' ghost atoms are).
 
 Positions are wrapped into the box only when the list is rebuilt; between builds a grain may
-leave the box by up to half the skin, and each pair ``k`` keeps the image of ``j`` that was
+leave the box (by up to half the skin in y and z; in x also by the mean shear flow's
+displacement, :mod:`granmix.engine.skin`), and each pair ``k`` keeps the image of ``j`` that was
 nearest at the build, coded in one byte ``image[k]``: ``(ix, iy, iz)`` with ix in -2..2 (a
 Lees-Edwards shift of up to Lx/2 plus one period) and iy, iz in -1..1. The separation is then
 ``x_j - x_i + shift[code]`` with the per-step table

@@ -3,7 +3,7 @@
 One kernel does any of: reduce the chunk force buffers into ``f``/``torque`` (each chunk first
 moves the entries other chunks spilled into its rows into its own buffer, in chunk order),
 kick (``v += kick dt a``, ``w += kick dt T/I``), drift (``x += dt v``). Positions are not
-wrapped here: between neighbour builds a grain may leave the box by up to half the skin, and the
+wrapped here: between neighbour builds a grain may leave the box (images.py, skin.py), and the
 pair kernel uses the images fixed at the build (:mod:`granmix.engine.images`); the rebuild wraps
 (with the Lees-Edwards velocity remap). Each chunk integrates the rows it owns in the force
 kernel, so a thread works on the grains already in its cache. Symplectic Euler is reduce +
@@ -11,8 +11,8 @@ kick(1) + drift; velocity Verlet is kick(1/2) + drift, forces, then reduce + kic
 
 Frozen particles have ``inv_mass = inv_inertia = 0``, so kicks leave them alone (gravity too:
 ``a = (f + m g) / m`` is written ``f inv_m + g (m inv_m)``) and the drift moves them with their
-imposed velocity. ``x0`` holds the positions at the last neighbour build, so ``|x - x0|`` is
-the displacement the rebuild criterion needs.
+imposed velocity. ``x0`` holds the positions at the last neighbour build; the rebuild criterion
+takes ``x - x0`` less the reference flow's displacement (:mod:`granmix.engine.skin`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from granmix.engine.boundary import BP_SERVO_ON
+from granmix.engine.boundary import BP_REF_RATE, BP_REF_TIME, BP_REF_U0, BP_REF_Y, BP_SERVO_ON
 from granmix.engine.forces import FASTMATH
 
 # Columns of the per-chunk integration report: largest squared displacement since the build,
@@ -35,13 +35,17 @@ def integrate(chunks, spill_start, spill, do_reduce, kick, do_drift, dt, x, v, w
               fbuf, tbuf, mass, inv_mass, inv_inertia, gravity, box, x0, report):
     """One integration stage over the rows of each chunk (see module docstring).
 
-    ``report[t]`` receives the chunk's largest squared displacement since the last build, a
+    ``report[t]`` receives the chunk's largest squared displacement since the last build
+    relative to the reference flow (:mod:`granmix.engine.skin`), a
     non-finite flag (NaN or inf in a drifted position, hence in x or v) and, with the box
     servo on, the kinetic sum m v_y^2.
     """
     n_chunks = chunks.shape[0] - 1
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     want_kinetic = box[BP_SERVO_ON] != 0.0
+    tau = box[BP_REF_TIME]
+    ref_u0, ref_y = tau * box[BP_REF_U0], box[BP_REF_Y]
+    ref_rate = tau * box[BP_REF_RATE]
     hdt = kick * dt
     for t in prange(n_chunks):
         max_d2 = 0.0
@@ -84,7 +88,7 @@ def integrate(chunks, spill_start, spill, do_reduce, kick, do_drift, dt, x, v, w
                 py = x[i, 1] + dt * v[i, 1]
                 pz = x[i, 2] + dt * v[i, 2]
                 x[i, 0], x[i, 1], x[i, 2] = px, py, pz
-                ex = px - x0[i, 0]
+                ex = px - x0[i, 0] - (ref_u0 + ref_rate * (x0[i, 1] - ref_y))
                 ey = py - x0[i, 1]
                 ez = pz - x0[i, 2]
                 d2 = ex * ex + ey * ey + ez * ez

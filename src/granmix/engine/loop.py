@@ -3,21 +3,18 @@
 Per step (symplectic Euler): pair forces -> wall forces -> advance the Lees-Edwards offset ->
 reduce + kick + drift -> rigid groups (contact force sums, servo, imposed velocities) -> checks.
 Velocity Verlet: offset -> kick(1/2) + drift -> forces -> reduce + kick(1/2) -> groups -> checks.
-The loop returns early when the neighbour list must be rebuilt (some particle moved more than
-half the skin, counting the image offset's change: ``2 max|x - x0| + |Δoffset| > skin``), or
+The loop returns early when the neighbour list must be rebuilt (some grain moved, relative to
+the reference shear flow, far enough to spend the skin: :mod:`granmix.engine.skin`), or
 when the instability guard fires; the Python layer rebuilds or raises and calls again.
 """
 
 from __future__ import annotations
-
-import math
 
 from numba import njit
 
 from granmix.engine.boundary import (
     BP_L,
     BP_LO,
-    BP_LY_AT_BUILD,
     BP_OFFSET,
     BP_SERVO_GAIN,
     BP_SERVO_ON,
@@ -25,7 +22,6 @@ from granmix.engine.boundary import (
     BP_SHEAR_RATE,
     BP_SHEAR_VELOCITY,
     BP_SIGMA_YY,
-    BP_STRAIN_AT_BUILD,
     BP_STRAIN_OFFSET,
     PW_VY,
     PW_Y,
@@ -38,6 +34,7 @@ from granmix.engine.integrate import (
     REPORT_NAN,
     integrate,
 )
+from granmix.engine.skin import advance_reference, rebuild_due
 
 INTEGRATOR_EULER = 0
 INTEGRATOR_VERLET = 1
@@ -102,11 +99,12 @@ def advance(n_steps, integrator, dt, chunks, spill_start, spill, offsets, nbr, i
             x, v, w, f, torque, fbuf, tbuf,
             radius, mass, inv_mass, inv_inertia, frozen, phase, law_i, law_f, friction, damp,
             e_star, g_star, e_star_wall, g_star_wall, box, gravity, walls, xi_wall, wall_chunk,
-            wall_force, groups, members, group_start, group_acc, x0, skin, max_overlap, guard,
-            report):
+            wall_force, groups, members, group_start, group_acc, x0, skin, cutoff, max_overlap,
+            guard, report):
     """Run up to ``n_steps`` steps; return (steps done, status code)."""
     lx = box[BP_L]
     for s in range(n_steps):
+        advance_reference(box, dt)
         if integrator == INTEGRATOR_VERLET:
             _advance_offset(box, dt, lx)
             integrate(chunks, spill_start, spill, False, 0.5, True, dt, x, v, w, f, torque, fbuf,
@@ -136,10 +134,8 @@ def advance(n_steps, integrator, dt, chunks, spill_start, spill, offsets, nbr, i
             walls[m, PW_Y] += dt * walls[m, PW_VY]
         if groups.shape[0] > 0:
             update_groups(dt, f, v, groups, members, group_start, group_acc)
-        height_change = 0.0
         if box[BP_SERVO_ON] != 0.0:
             box_servo(dt, x, x0, box, guard, kinetic)
-            height_change = abs(box[BP_L + 1] - box[BP_LY_AT_BUILD])
         worst = 0.0
         for t in range(guard.shape[0]):
             worst = max(worst, guard[t, GUARD_RATIO])
@@ -147,9 +143,7 @@ def advance(n_steps, integrator, dt, chunks, spill_start, spill, offsets, nbr, i
             return s + 1, 3
         if worst > max_overlap:
             return s + 1, 2
-        # Affine y rescaling moves image pairs apart by up to |dLy|: it spends skin too.
-        if (2.0 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - box[BP_STRAIN_AT_BUILD])
-                + height_change > skin):
+        if rebuild_due(box, max_d2, skin, cutoff):
             return s + 1, 1
     return n_steps, 0
 

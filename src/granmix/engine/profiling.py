@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import math
 import time as _time
 
 import numba
 
 from granmix.core.errors import InputError
-from granmix.engine.boundary import BP_L, BP_STRAIN_AT_BUILD, BP_STRAIN_OFFSET
+from granmix.engine.boundary import BP_L
 from granmix.engine.integrate import integrate
 from granmix.engine.loop import _advance_offset, forces_now, update_groups
+from granmix.engine.skin import advance_reference, rebuild_due
 
 
 def profile_steps(sim, n_steps: int) -> dict:
@@ -32,6 +32,7 @@ def profile_steps(sim, n_steps: int) -> dict:
         t0 = _time.perf_counter()
         forces_now(sim.chunks, *args)
         t1 = _time.perf_counter()
+        advance_reference(box, sim.dt)
         _advance_offset(box, sim.dt, box[BP_L])
         integrate(sim.chunks, sim.spill_start, sim.spill, True, 1.0, True, sim.dt, sim.x, sim.v,
                   sim.w, sim.f, sim.torque, sim.fbuf, sim.tbuf, sim.mass, sim.inv_mass,
@@ -46,8 +47,7 @@ def profile_steps(sim, n_steps: int) -> dict:
         sim.step_count += 1
         sim.time += sim.dt
         max_d2 = float(sim.report[:, 0].max())
-        if 2 * math.sqrt(max_d2) + abs(box[BP_STRAIN_OFFSET] - box[BP_STRAIN_AT_BUILD]) \
-                > sim.skin:
+        if rebuild_due(box, max_d2, sim.skin, sim.cutoff):
             t3 = _time.perf_counter()
             sim._rebuild()
             out["neighbour_s"] += _time.perf_counter() - t3

@@ -55,6 +55,7 @@ from granmix.engine.neighbours import (
 from granmix.engine.observe import contact_list, count_contacts
 from granmix.engine.restart import export_arrays, restore_arrays
 from granmix.engine.rigid import RigidGroupMixin, group_tables
+from granmix.engine.skin import reference_flow, set_reference
 from granmix.engine.state import BoxServo, RigidGroup, State
 from granmix.engine.timestep import DT_FACTOR, check_time_step, contact_duration
 
@@ -242,11 +243,12 @@ class Simulation(RigidGroupMixin):
     def _rebuild(self, first: bool = False):
         t0 = _time.perf_counter()
         n = len(self.x)
-        # Positions drift out of the box by up to skin/2 between builds (images.py): wrap now.
+        # Positions drift out of the box between builds (images.py, skin.py): wrap now.
         self.boundary.wrap(self.x, self.v)
         params = self.boundary.params
         params[BP_OFFSET_AT_BUILD] = params[BP_OFFSET]
         params[BP_STRAIN_AT_BUILD] = params[BP_STRAIN_OFFSET]
+        set_reference(params, *self._reference_flow())
         self._update_cells()
         cell_of = np.empty(n, np.int64)
         assign_cells(self.x, self.boundary.params, self.ncell, cell_of)
@@ -282,6 +284,11 @@ class Simulation(RigidGroupMixin):
         self.spill_start, self.spill = spill_rows(self.chunks, self.offsets, self.nbr)
         self.fbuf[:] = 0.0
         self.tbuf[:] = 0.0
+
+    def _reference_flow(self) -> tuple[float, float, float]:
+        """The mean shear the rebuild criterion measures displacements against."""
+        free = ~self.frozen
+        return reference_flow(self.x[free, 1], self.v[free, 0])
 
     def _allocate_list(self, capacity: int):
         """Neighbour-list arrays for ``capacity`` pairs: j, image code, tangential spring."""
@@ -352,7 +359,8 @@ class Simulation(RigidGroupMixin):
                 law.damp, law.e_star, law.g_star, law.e_star_wall, law.g_star_wall,
                 self.boundary.params, self.gravity, self.walls, self.xi_wall, self.wall_chunk,
                 self.wall_force_table, self.groups_table, self.members, self.group_start,
-                self.group_acc, self.x0, self.skin, self.max_overlap_fraction, self.guard,
+                self.group_acc, self.x0, self.skin, self.cutoff, self.max_overlap_fraction,
+                self.guard,
                 self.report)
             self.timings["advance_s"] += _time.perf_counter() - t0
             self.timings["steps"] += steps
@@ -416,7 +424,7 @@ class Simulation(RigidGroupMixin):
         row = np.empty(len(order), np.int64)
         row[order] = np.arange(len(order))
         position, velocity = self.x[order], self.v[order]
-        self.boundary.wrap(position, velocity)  # the engine's own may be up to skin/2 outside
+        self.boundary.wrap(position, velocity)  # the engine's own may lie outside the box
         particles = Particles(self.id[order], self.phase[order], self.radius[order],
                               self.mass[order], position, velocity, self.w[order],
                               self.frozen[order])
