@@ -11,8 +11,9 @@ kick(1) + drift; velocity Verlet is kick(1/2) + drift, forces, then reduce + kic
 
 Frozen particles have ``inv_mass = inv_inertia = 0``, so kicks leave them alone (gravity too:
 ``a = (f + m g) / m`` is written ``f inv_m + g (m inv_m)``) and the drift moves them with their
-imposed velocity. ``x0`` holds the positions at the last neighbour build; the rebuild criterion
-takes ``x - x0`` less the reference flow's displacement (:mod:`granmix.engine.skin`).
+imposed velocity. ``x0[:, :3]`` holds the positions at the last neighbour build and
+``x0[:, 3]`` the reference flow's x-velocity there; the rebuild criterion takes ``x - x0`` less
+the reference displacement ``tau x0[:, 3]`` (:mod:`granmix.engine.skin`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from granmix.engine.boundary import BP_REF_RATE, BP_REF_TIME, BP_REF_U0, BP_REF_Y, BP_SERVO_ON
+from granmix.engine.boundary import BP_REF_TIME, BP_SERVO_ON
 from granmix.engine.forces import FASTMATH
 
 # Columns of the per-chunk integration report: largest squared displacement since the build,
@@ -44,8 +45,6 @@ def integrate(chunks, spill_start, spill, do_reduce, kick, do_drift, dt, x, v, w
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     want_kinetic = box[BP_SERVO_ON] != 0.0
     tau = box[BP_REF_TIME]
-    ref_u0, ref_y = tau * box[BP_REF_U0], box[BP_REF_Y]
-    ref_rate = tau * box[BP_REF_RATE]
     hdt = kick * dt
     for t in prange(n_chunks):
         max_d2 = 0.0
@@ -88,7 +87,7 @@ def integrate(chunks, spill_start, spill, do_reduce, kick, do_drift, dt, x, v, w
                 py = x[i, 1] + dt * v[i, 1]
                 pz = x[i, 2] + dt * v[i, 2]
                 x[i, 0], x[i, 1], x[i, 2] = px, py, pz
-                ex = px - x0[i, 0] - (ref_u0 + ref_rate * (x0[i, 1] - ref_y))
+                ex = px - x0[i, 0] - tau * x0[i, 3]
                 ey = py - x0[i, 1]
                 ez = pz - x0[i, 2]
                 d2 = ex * ex + ey * ey + ez * ez

@@ -229,7 +229,8 @@ class Simulation(RigidGroupMixin):
         self.phase, self.frozen = state.phase.copy(), state.frozen.copy()
         self.id, self.group = state.id.copy(), state.group.copy()
         self.xi_wall = np.zeros((n, len(self.walls), 3))
-        self.x0 = pos.copy()
+        self.x0 = np.zeros((n, 4))  # position at the build, reference velocity (skin.py)
+        self.x0[:, :3] = pos
         self.shift = new_shift_table()
         nch = self.n_chunks
         self.fbuf = np.zeros((nch, n, 3))
@@ -248,7 +249,6 @@ class Simulation(RigidGroupMixin):
         params = self.boundary.params
         params[BP_OFFSET_AT_BUILD] = params[BP_OFFSET]
         params[BP_STRAIN_AT_BUILD] = params[BP_STRAIN_OFFSET]
-        set_reference(params, *self._reference_flow())
         self._update_cells()
         cell_of = np.empty(n, np.int64)
         assign_cells(self.x, self.boundary.params, self.ncell, cell_of)
@@ -266,7 +266,11 @@ class Simulation(RigidGroupMixin):
                 break
             self._allocate_list(int(1.5 * total) + 16)  # overflow: grow and redo
         insert_history(a, b, springs, self.offsets, self.nbr, self.image, self.xi)
-        self.x0 = self.x.copy()
+        u0, rate, y_ref = self._reference_flow()
+        set_reference(params, u0, rate, y_ref)
+        self.x0 = np.empty((n, 4))
+        self.x0[:, :3] = self.x
+        self.x0[:, 3] = u0 + rate * (self.x[:, 1] - y_ref)
         params[BP_LY_AT_BUILD] = params[BP_L + 1]
         self._partition()
         self.members = np.nonzero(self.group >= 0)[0]

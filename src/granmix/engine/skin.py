@@ -16,7 +16,9 @@ can touch while
 ``dS`` the Lees-Edwards offset change and ``dLy`` the box-servo height change since the build.
 With ``rate = 0`` and ``U0 = 0`` this is the classic test. Any reference is safe; a good one only
 makes builds rarer. The line fitted through the grains' velocities at the build is used (the
-plates' imposed speeds are a poor reference where the shear localises under a plate).
+plates' imposed speeds are a poor reference where the shear localises under a plate); each
+grain's reference velocity ``u(y0_i)`` is stored beside its build position (``x0[:, 3]``), one
+load per grain and step (computing it in the integrator cost ~8 us per step at 2 threads).
 """
 
 from __future__ import annotations
