@@ -52,7 +52,7 @@ _NAME = re.compile(r"^ckpt-(\d{6,})\.h5$")
 #: Free space required beyond twice the checkpoint's array bytes [bytes] (HDF5 metadata, and
 #: room for the snapshot file to keep growing).
 DISK_RESERVE_BYTES = 4 << 20
-_SCALARS = {"time": float, "step_count": int, "strain_at_build": float, "dt": float,
+_SCALARS = {"time": float, "step_count": int, "dt": float,
             "skin": float, "integrator": str, "threads": int, "chunks": int}
 
 

@@ -46,14 +46,13 @@ BP_SIGMA_YY = 15
 # the per-pair images of granmix.engine.images are continued from them.
 BP_OFFSET_AT_BUILD = 16
 BP_STRAIN_AT_BUILD = 17
-# The reference flow of the neighbour-list criterion (granmix.engine.skin): u_x(y) = U0 +
-# rate (y - Y), set at each build; time since the build [s]; its offset share int rate Ly dt [m].
-BP_REF_U0 = 18
-BP_REF_RATE = 19
-BP_REF_Y = 20
-BP_REF_TIME = 21
-BP_REF_OFFSET = 22
-BP_SIZE = 23
+# The reference flow of the neighbour-list criterion (granmix.engine.skin): its shear rate
+# [1/s], the time since the build [s] and its share of the offset, int rate Ly dt [m]. (Its
+# velocity at each grain's build position is kept in the engine's x0[:, 3].)
+BP_REF_RATE = 18
+BP_REF_TIME = 19
+BP_REF_OFFSET = 20
+BP_SIZE = 21
 
 # Columns of the planar-wall table.
 PW_Y, PW_SIDE, PW_MU, PW_DAMP, PW_VX, PW_VY, PW_VZ, PW_SIZE = 0, 1, 2, 3, 4, 5, 6, 7

@@ -44,20 +44,6 @@ def image_code(ix, iy, iz):
 
 
 @njit(cache=True)
-def nearest_image(dx, dy, dz, box, y_periodic):
-    """Code of the image of j nearest to i for the raw separation x_j - x_i at a build
-    (wrapped positions; the box's current offset)."""
-    lx, ly, lz = box[BP_L], box[BP_L + 1], box[BP_L + 2]
-    iy = 0
-    if y_periodic:
-        iy = int(np.rint(dy / ly))
-        dx -= iy * box[BP_OFFSET_AT_BUILD]
-    ix = int(np.rint(dx / lx))
-    iz = int(np.rint(dz / lz))
-    return image_code(ix, iy, iz)
-
-
-@njit(cache=True)
 def update_image_shifts(box, shift):
     """Fill the (N_IMAGES, SHIFT_COLUMNS) table for the current box (see the module doc)."""
     lx, ly, lz = box[BP_L], box[BP_L + 1], box[BP_L + 2]
@@ -84,4 +70,4 @@ def image_components(code: int) -> tuple[int, int, int]:
 
 
 __all__ = ["CENTRAL", "IMAGE_MASK", "N_IMAGES", "TOUCHED", "image_code", "image_components",
-           "nearest_image", "new_shift_table", "update_image_shifts"]
+           "new_shift_table", "update_image_shifts"]

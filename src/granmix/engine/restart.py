@@ -20,7 +20,7 @@ def export_arrays(sim) -> dict:
         offsets=sim.offsets.copy(), nbr=sim.nbr[:n_pairs].copy(),
         image=sim.image[:n_pairs].copy(), xi=sim.xi[:n_pairs].copy(),
         boundary_params=sim.boundary.params.copy(), time=sim.time, step_count=sim.step_count,
-        strain_at_build=sim.strain_at_build, dt=sim.dt, skin=sim.skin,
+        dt=sim.dt, skin=sim.skin,
         integrator=sim.integrator, threads=sim.threads, chunks=sim.n_chunks)
     return data
 
@@ -46,9 +46,4 @@ def restore_arrays(sim, data: dict) -> None:
     sim.xi[:n_pairs] = data["xi"]
     sim.time = float(data["time"])
     sim.step_count = int(data["step_count"])
-    sim.strain_at_build = float(data["strain_at_build"])
     sim._partition()
-    members = np.nonzero(sim.group >= 0)[0]
-    sim.members = members[np.argsort(sim.group[members], kind="stable")]
-    counts = np.bincount(sim.group[sim.members], minlength=len(sim.groups))
-    sim.group_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)

@@ -267,27 +267,28 @@ class Simulation(RigidGroupMixin):
             self._allocate_list(int(1.5 * total) + 16)  # overflow: grow and redo
         insert_history(a, b, springs, self.offsets, self.nbr, self.image, self.xi)
         u0, rate, y_ref = self._reference_flow()
-        set_reference(params, u0, rate, y_ref)
+        set_reference(params, rate)
         self.x0 = np.empty((n, 4))
         self.x0[:, :3] = self.x
         self.x0[:, 3] = u0 + rate * (self.x[:, 1] - y_ref)
         params[BP_LY_AT_BUILD] = params[BP_L + 1]
         self._partition()
-        self.members = np.nonzero(self.group >= 0)[0]
-        self.members = self.members[np.argsort(self.group[self.members], kind="stable")]
-        counts = np.bincount(self.group[self.members], minlength=len(self.groups))
-        self.group_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         self.timings["neighbour_s"] += _time.perf_counter() - t0
         if not first:
             self.timings["rebuilds"] += 1
 
     def _partition(self):
-        """Row ranges of the chunks and the rows each spills into (after a build or restore);
-        the force buffers start empty (their rows may now belong to other chunks)."""
+        """Row ranges of the chunks, the rows each spills into and the member rows of each
+        rigid group (after a build or restore, i.e. whenever rows may have moved); the force
+        buffers start empty (their rows may now belong to other chunks)."""
         self.chunks = balanced_chunks(self.offsets, self.n_chunks)
         self.spill_start, self.spill = spill_rows(self.chunks, self.offsets, self.nbr)
         self.fbuf[:] = 0.0
         self.tbuf[:] = 0.0
+        members = np.nonzero(self.group >= 0)[0]
+        self.members = members[np.argsort(self.group[members], kind="stable")]
+        counts = np.bincount(self.group[self.members], minlength=len(self.groups))
+        self.group_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
 
     def _reference_flow(self) -> tuple[float, float, float]:
         """The mean shear the rebuild criterion measures displacements against."""
@@ -299,15 +300,6 @@ class Simulation(RigidGroupMixin):
         self.nbr = np.zeros(capacity, np.int32)
         self.image = np.zeros(capacity, np.uint8)
         self.xi = np.zeros((capacity, 3))
-
-    @property
-    def strain_at_build(self) -> float:
-        """Unwrapped Lees-Edwards offset at the last neighbour build [m]."""
-        return float(self.boundary.params[BP_STRAIN_AT_BUILD])
-
-    @strain_at_build.setter
-    def strain_at_build(self, value: float):
-        self.boundary.params[BP_STRAIN_AT_BUILD] = float(value)
 
     def _kernel_args(self):
         law = self.law
@@ -356,16 +348,14 @@ class Simulation(RigidGroupMixin):
             t0 = _time.perf_counter()
             steps, status = advance(
                 left, _INTEGRATORS[self.integrator], self.dt, self.chunks, self.spill_start,
-                self.spill, self.offsets,
-                self.nbr, self.image, self.shift, self.xi, self.x, self.v, self.w, self.f,
-                self.torque, self.fbuf, self.tbuf, self.radius, self.mass, self.inv_mass,
-                self.inv_inertia, self.frozen, self.phase, law.law_i, law.law_f, law.friction,
-                law.damp, law.e_star, law.g_star, law.e_star_wall, law.g_star_wall,
-                self.boundary.params, self.gravity, self.walls, self.xi_wall, self.wall_chunk,
-                self.wall_force_table, self.groups_table, self.members, self.group_start,
-                self.group_acc, self.x0, self.skin, self.cutoff, self.max_overlap_fraction,
-                self.guard,
-                self.report)
+                self.spill, self.offsets, self.nbr, self.image, self.shift, self.xi, self.x,
+                self.v, self.w, self.f, self.torque, self.fbuf, self.tbuf, self.radius, self.mass,
+                self.inv_mass, self.inv_inertia, self.frozen, self.phase, law.law_i, law.law_f,
+                law.friction, law.damp, law.e_star, law.g_star, law.e_star_wall,
+                law.g_star_wall, self.boundary.params, self.gravity, self.walls, self.xi_wall,
+                self.wall_chunk, self.wall_force_table, self.groups_table, self.members,
+                self.group_start, self.group_acc, self.x0, self.skin, self.cutoff,
+                self.max_overlap_fraction, self.guard, self.report)
             self.timings["advance_s"] += _time.perf_counter() - t0
             self.timings["steps"] += steps
             self.step_count += steps

@@ -34,8 +34,6 @@ from granmix.engine.boundary import (
     BP_REF_OFFSET,
     BP_REF_RATE,
     BP_REF_TIME,
-    BP_REF_U0,
-    BP_REF_Y,
     BP_SERVO_ON,
     BP_STRAIN_AT_BUILD,
     BP_STRAIN_OFFSET,
@@ -83,8 +81,8 @@ def reference_flow(y: np.ndarray, vx: np.ndarray) -> tuple[float, float, float]:
     return u0, rate, y_mean
 
 
-def set_reference(box: np.ndarray, u0: float, rate: float, y: float) -> None:
-    """Start the reference clock at a build."""
-    box[BP_REF_U0], box[BP_REF_RATE], box[BP_REF_Y] = u0, rate, y
+def set_reference(box: np.ndarray, rate: float) -> None:
+    """Start the reference clock at a build with the reference shear ``rate`` [1/s]."""
+    box[BP_REF_RATE] = rate
     box[BP_REF_TIME] = 0.0
     box[BP_REF_OFFSET] = 0.0
