@@ -23,19 +23,20 @@ import math
 import time
 from pathlib import Path
 
+from granmix.campaign.lammps_backend.protocol import (
+    COMPACTION_CHUNKS,
+    RAMP_CHUNKS,
+    STEADY_CHUNKS,
+    steady,
+    write_snapshot_dumps,
+)
 from granmix.campaign.lammps_backend.script import (
     FREEZE,
-    PAIR_ATOMS,
-    PAIR_LOCAL,
     SERVO_DAMPER,
     TOP,
     TOP_FORCE,
 )
 
-STEADY_CHUNKS = 10  # as granmix.campaign.experiment
-COMPACTION_CHUNKS = 20
-RAMP_CHUNKS = 10
-ATOM_COLUMNS = "id type radius mass x y z vx vy vz omegax omegay omegaz"
 _MEAN = "granmix_topmean"
 
 
@@ -108,30 +109,12 @@ class PlaneDriver:
         return float(self.lmp.extract_variable("granmix_Z"))
 
     def snapshot(self, folder: Path, k: int) -> dict:
-        self.lmp.command(f"write_dump all custom {folder}/atoms.{k}.txt {ATOM_COLUMNS} "
-                         "modify sort id format float %.17g")
-        self.lmp.command(f"write_dump all local {folder}/pairs.{k}.txt c_{PAIR_ATOMS}[1] "
-                         f"c_{PAIR_ATOMS}[2] c_{PAIR_LOCAL}[*] modify format float %.17g")
+        write_snapshot_dumps(self.lmp, folder, k)
         top = [self.scalar(TOP_FORCE, a) for a in range(3)]
         bottom = [float(self.lmp.extract_fix(FREEZE, 0, 1, a)) for a in range(3)]
         velocity = [self.scalar("granmix_topv", a) for a in range(3)]
         return {"time": self.lmp.get_thermo("time"), "top_force": top, "bottom_force": bottom,
                 "top_velocity": velocity}
-
-
-def _steady(history: list[dict], rel_tol: float) -> bool:
-    """granmix's criterion (ShearRun._step_transient) on the last STEADY_CHUNKS chunks."""
-    import numpy as np
-
-    from granmix.rheology.steady_state import steady_start
-
-    if len(history) < STEADY_CHUNKS:
-        return False
-    last = history[-STEADY_CHUNKS:]
-    series = {k: np.array([h[k] for h in last]) for k in last[0]}
-    gap = series.pop("gap")
-    return (steady_start(series, STEADY_CHUNKS, rel_tol) is not None
-            and steady_start({"gap": gap}, STEADY_CHUNKS, rel_tol / 10) is not None)
 
 
 def run_plane_protocol(driver: PlaneDriver, job: dict) -> dict:
@@ -157,7 +140,7 @@ def run_plane_protocol(driver: PlaneDriver, job: dict) -> dict:
                               strain)
         history.append({"gap": driver.gap, "shear_stress": stress["shear_stress"],
                         "bed_velocity": driver.bed_velocity()})
-        if _steady(history, p["steady_rel_tol"]):
+        if steady(history, p["steady_rel_tol"]):
             is_steady = True
             break
     steady_strain, steady_time = strain[0], driver.lmp.get_thermo("time")

@@ -130,17 +130,24 @@ class BulkDriver:
         return max(1, round(strain / (self.rate * self.dt)))
 
     def snapshot(self, folder: Path, k: int) -> dict:
-        self.lmp.command(f"write_dump all custom {folder}/atoms.{k}.txt {ATOM_COLUMNS} "
-                         "modify sort id format float %.17g")
-        self.lmp.command(f"write_dump all local {folder}/pairs.{k}.txt c_{PAIR_ATOMS}[1] "
-                         f"c_{PAIR_ATOMS}[2] c_{PAIR_LOCAL}[*] modify format float %.17g")
+        write_snapshot_dumps(self.lmp, folder, k)
         return {"time": self.lmp.get_thermo("time"), **self.box(),
                 "shear_velocity": self.rate * self.gap()}
 
 
+def write_snapshot_dumps(lmp, folder: Path, k: int) -> None:
+    """Snapshot ``k`` as text dumps (both cells): atoms sorted by id, and the touching pairs
+    with their atom ids, in full precision; dumps.py reads them."""
+    lmp.command(f"write_dump all custom {folder}/atoms.{k}.txt {ATOM_COLUMNS} "
+                "modify sort id format float %.17g")
+    lmp.command(f"write_dump all local {folder}/pairs.{k}.txt c_{PAIR_ATOMS}[1] "
+                f"c_{PAIR_ATOMS}[2] c_{PAIR_LOCAL}[*] modify format float %.17g")
+
+
 def steady(history: list[dict], rel_tol: float) -> bool:
-    """granmix's criterion on the last STEADY_CHUNKS chunks: fluctuation within rel_tol, the
-    box height ten times tighter (see granmix.campaign.experiment)."""
+    """granmix's criterion on the last STEADY_CHUNKS chunks (see granmix.campaign.experiment):
+    every series but the gap within rel_tol (bulk cell: the velocity fluctuation; plane cell:
+    the plate's shear stress and the bed velocity), the gap ten times tighter."""
     import numpy as np
 
     from granmix.rheology.steady_state import steady_start
@@ -148,9 +155,9 @@ def steady(history: list[dict], rel_tol: float) -> bool:
     if len(history) < STEADY_CHUNKS:
         return False
     last = history[-STEADY_CHUNKS:]
-    rest = {"fluctuation": np.array([h["fluctuation"] for h in last])}
-    gap = {"gap": np.array([h["gap"] for h in last])}
-    return (steady_start(rest, STEADY_CHUNKS, rel_tol) is not None
+    series = {k: np.array([h[k] for h in last]) for k in last[0]}
+    gap = {"gap": series.pop("gap")}
+    return (steady_start(series, STEADY_CHUNKS, rel_tol) is not None
             and steady_start(gap, STEADY_CHUNKS, rel_tol / 10) is not None)
 
 
