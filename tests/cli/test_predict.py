@@ -21,7 +21,8 @@ def test_json_schema_and_values():
             "--phase", "d=2mm,frac=0.5", "--I", "0.001", "--I", "0.05", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert set(out) == {"mixture", "params", "points"}
+    assert set(out) == {"mixture", "params", "points", "warnings"}
+    assert out["warnings"] == []  # inside the range the laws were fitted on
     assert set(out["mixture"]) == {"D43", "rho_s", "mu_p", "delta", "S"}
     assert set(out["params"]) == {"mu1", "mu2", "I0", "phic", "a", "gamma"}
     assert [p["I"] for p in out["points"]] == [0.001, 0.05]
@@ -54,6 +55,8 @@ def test_mixture_file(tmp_path):
         (["--phase", "d=5mm,e=1.5"], "restitution"),
         (["--phase", "d=5mm,frac=0.4"], "summing to 1"),
         (["--phase", "d=5furlongs"], "m, cm, mm or um"),
+        (["--phase", "d=5"], "with its unit"),
+        (["--phase", "d=5mm", "--I", "0.1", "fast"], "--I: got 'fast'"),
         (["--phase", "size=5mm"], "key=value"),
         (["--phase", "d=5mm", "--I", "-1"], "I: got -1.0"),
     ],
@@ -74,3 +77,27 @@ def test_bad_mixture_file_names_file_and_field(tmp_path):
     assert "phase.0.diameter_mm" in r.stderr and "phase.0.colour" in r.stderr
     r = run("predict", "--mixture", str(tmp_path / "none.toml"))
     assert r.returncode == 2 and "cannot read" in r.stderr
+
+
+@pytest.mark.parametrize("I_args", [["--I", "1e-3", "1e-2", "0.1"], ["--I", "1e-3,1e-2,0.1"],
+                                    ["--I", "1e-3", "--I", "1e-2", "--I", "0.1"],
+                                    ["--I", "1e-3", "1e-2,0.1"]])
+def test_inertial_numbers_after_one_flag_or_as_a_list(I_args):
+    """The forms --I's help names give the same three points, and options after the values
+    still parse (--json)."""
+    r = run("predict", "--phase", "d=5mm", *I_args, "--json")
+    assert r.returncode == 0, r.stderr
+    assert [p["I"] for p in json.loads(r.stdout)["points"]] == [1e-3, 1e-2, 0.1]
+
+
+def test_outside_the_fitted_range_is_said():
+    """I = 1e6 gives phi = -7596 by the laws: the point is printed, with a warning naming I and
+    the fitted range; a friction outside 0.09-0.8 is named too."""
+    r = run("predict", "--phase", "d=5mm,mu=0.05", "--I", "0.1", "1e6", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["points"][1]["phi"] < 0
+    assert any("I = 1e+06" in w and "4e-06 <= I <= 1" in w for w in out["warnings"])
+    assert any("mu_p = 0.05" in w for w in out["warnings"])
+    warned = [ln for ln in r.stderr.splitlines() if ln.startswith("warning:")]
+    assert len(warned) == 2

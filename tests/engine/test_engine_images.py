@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from granmix.engine.images import (
     CENTRAL,
@@ -43,8 +44,10 @@ def test_pair_images_follow_a_sheared_box_through_offset_wraps(kit):
     """Lees-Edwards shear fast enough that the image offset wraps (passes Lx/2) twice: at every
     sample, between and right after rebuilds, each listed pair's separation equals the minimum
     image of the current positions (round-off only), although positions are wrapped only at
-    rebuilds; no grain is ever more than half the skin outside the box in y and z (in x the mean
-    shear flow may carry it further: engine.skin), and frames are wrapped into it."""
+    rebuilds; no grain is ever more than half the skin outside the box in y and z (the rebuild
+    bound; in x the mean shear flow may carry it further: engine/skin.py). Whether a grain of this
+    gas happens to leave the box between two builds depends on the trajectory (on the processor's
+    rounding); the case is constructed in the next test."""
     mix = kit.mono(e=0.6, mu=0.5)
     law = kit.law_for(mix, 1e4)
     state, box = kit.lattice_gas(6, 0.5, seed=3, speed=0.05, y="lees_edwards")
@@ -67,6 +70,40 @@ def test_pair_images_follow_a_sheared_box_through_offset_wraps(kit):
     assert wraps >= 2
     assert len(rebuilds_seen) > 10
     assert worst_error < 1e-12 * ly
-    assert 0.0 < worst_outside <= 0.5 * sim.skin
+    assert worst_outside <= 0.5 * sim.skin
     p = sim.frame().particles
     assert np.all(p.position >= sim.boundary.lo) and np.all(p.position < sim.boundary.hi)
+
+
+def test_a_grain_outside_the_box_between_builds_keeps_its_image_pairs(kit):
+    """Constructed case: grain 0 sits just under the top of a Lees-Edwards box moving up, grain 1
+    rides above the bottom at the same velocity, 1.02 d away through the sheared y image. Within
+    a few steps grain 0 crosses y = hi, too little motion for a rebuild: its position is left
+    outside the box, the listed pair keeps the separation of the minimum image of the current
+    positions (offset included), and the frame wraps the copy into the box."""
+    d = 0.005
+    mix = kit.mono(d=d, e=0.6, mu=0.5)
+    law = kit.law_for(mix, 1e4)
+    side = 8 * d
+    pos = np.array([[0.5 * side, side - 0.01 * d, 0.5 * side],
+                    [0.5 * side + 0.3 * d, 1.01 * d, 0.5 * side]])
+    speed = 0.02 * d / (200 * 1e-6)  # 0.02 d in 200 steps of ~1 us: far below the skin
+    vel = np.array([[0.0, speed, 0.0], [0.0, speed, 0.0]])
+    state = kit.State.from_arrays(pos, d / 2, density=1050.0, velocity=vel)
+    box = kit.Boundary([0, 0, 0], [side] * 3, y="lees_edwards", shear_rate=1.0)
+    sim = kit.Simulation(state, box, law, dt=1e-6, threads=1)
+    builds = sim.timings["rebuilds"]
+    sim.run(200)
+    assert sim.timings["rebuilds"] == builds  # no build since the start: nothing was wrapped
+    top, bottom = (int(np.flatnonzero(sim.id == k)[0]) for k in (0, 1))  # rows are cell-sorted
+    assert sim.x[top, 1] > sim.boundary.hi[1]  # the grain is outside the box
+    sep, i, j = _engine_separations(sim)
+    listed = list(zip(i.tolist(), j.tolist(), strict=True))
+    pair = (top, bottom) if (top, bottom) in listed else (bottom, top)
+    assert pair in listed
+    ref, _ = sim.boundary.minimum_image(sim.x[j] - sim.x[i])
+    assert np.abs(sep - ref).max() < 1e-12 * side
+    k = listed.index(pair)
+    assert abs(sep[k, 1]) == pytest.approx(1.02 * d, rel=1e-9)  # through the y image
+    frame_y = sim.frame().particles.position[:, 1]
+    assert np.all((frame_y >= sim.boundary.lo[1]) & (frame_y < sim.boundary.hi[1]))

@@ -74,6 +74,47 @@ def test_friction_pair_is_volume_weighted(lo, hi, eps):
         assert got[k] == pytest.approx((1 - eps) * H[k] + eps * L[k], rel=1e-12)
 
 
+@pytest.mark.parametrize("fractions", [(0.3, 0.7), (0.1, 0.9), (1 / 3, 2 / 3),
+                                       (1 / 3, 1 / 3, 1 / 3)])
+def test_equal_diameters_are_one_size_whatever_the_fractions(fractions):
+    """Phases of one diameter (differing in friction and density) give delta = S = 0 exactly,
+    so no size correction is added: the prediction is the plain volume-weighted law."""
+    frictions = (0.25, 0.8, 0.53)[: len(fractions)]
+    densities = (500.0, 2500.0, 1050.0)[: len(fractions)]
+    mix = Mixture(tuple(Phase(5e-3, density=r, friction=f)
+                        for r, f in zip(densities, frictions, strict=True)), fractions)
+    assert mix.polydispersity() == 0.0 and mix.skewness() == 0.0
+    assert mix.polydispersity("volume") == 0.0
+    got = model.predict(mix, 0.05).params.as_dict()
+    laws = [PAPER_MONO if f == 0.53 else paper_friction_law(f) for f in frictions]
+    for k in ("mu1", "phic", "gamma"):
+        want = sum(e * law[k] for e, law in zip(fractions, laws, strict=True))
+        assert got[k] == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("ratio, sized", [(1 + 1e-12, False), (1 + 1e-10, False),
+                                          (1.01, True), (1.2, True)])
+def test_size_corrections_switch_on_for_two_distinct_sizes_only(ratio, sized):
+    """Both sides of delta -> 0: diameters equal to round-off are one size (no correction);
+    two distinct sizes, however close, get Table I's corrections with their offset C1."""
+    mix = Mixture((Phase(5e-3), Phase(5e-3 * ratio)), (0.3, 0.7))
+    mu1 = model.predict(mix, 0.05).params.mu1
+    c1, c2, c3 = -0.002243, 0.03100, 0.003543  # Table I, mu1
+    if not sized:
+        assert mix.polydispersity() == 0.0
+        assert mu1 == pytest.approx(PAPER_MONO["mu1"], rel=1e-12)
+    else:
+        n = np.array([0.3, 0.7 / ratio**3])
+        n /= n.sum()
+        r = np.array([1.0, ratio])
+        dr = r - n @ r
+        delta = math.sqrt(n @ dr**2) / (n @ r)
+        S = (n @ dr**3) / (n @ dr**2) ** 1.5
+        assert mix.polydispersity() == pytest.approx(delta, rel=1e-9)
+        assert mu1 == pytest.approx(PAPER_MONO["mu1"] + c1 + c2 * delta + c3 * S * delta**2,
+                                    rel=1e-12)
+
+
 def test_size_mixture_2_5mm_against_table_1():
     mix = Mixture((Phase(2e-3), Phase(5e-3)), (0.5, 0.5))
     # delta, S of the number PSD (hand computation in tests/materials).

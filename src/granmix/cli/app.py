@@ -42,9 +42,41 @@ def _register():
     from granmix.cli import analysis, bench, predict, run, sweep  # noqa: F401
 
 
+# Options that take several values after one flag (``--I 1e-3 1e-2 0.1``). Click options
+# take one value each, so the values are spread over repeated flags before parsing.
+MULTI_VALUE_OPTIONS = frozenset({"--I"})
+
+
+def _is_value(token: str) -> bool:
+    if not token.startswith("-"):
+        return True
+    try:  # a negative number is a value (refused later by its range, with a clear line)
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def spread_multi_value_options(argv: list[str]) -> list[str]:
+    """``--I a b c`` -> ``--I a --I b --I c`` for the options in MULTI_VALUE_OPTIONS."""
+    out, flag, taken = [], None, 0
+    for token in argv:
+        if token in MULTI_VALUE_OPTIONS:
+            flag, taken = token, 0
+        elif flag is not None and _is_value(token):
+            if taken:
+                out.append(flag)
+            taken += 1
+        else:
+            flag = None
+        out.append(token)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app; print expected errors as one line each, exit code 2."""
     _register()
+    argv = spread_multi_value_options(sys.argv[1:] if argv is None else list(argv))
     try:
         # Without standalone mode click returns the command's value, and an interrupted
         # command (Ctrl-C) returns its exit code (130): keep it.

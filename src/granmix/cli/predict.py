@@ -10,7 +10,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from granmix.cli.app import app
+from granmix.cli.app import app, err_console
 from granmix.config.mixture import load_mixture_toml
 from granmix.core.errors import InputError
 from granmix.materials import Mixture, Phase
@@ -31,7 +31,8 @@ _NUMBER_UNIT = re.compile(r"^\s*([-+0-9.eE]+|nan|inf)\s*([a-zµ]*)\s*$", re.IGNO
 def parse_phase(spec: str, index: int) -> tuple[Phase, float]:
     """Parse ``d=5mm,rho=1050,mu=0.53,e=0.6,frac=0.5`` into (Phase, fraction).
 
-    Diameters take a unit (m, cm, mm, um; bare numbers are metres); other values are SI.
+    Diameters need a unit (m, cm, mm, um): a bare ``d=5`` is refused rather than guessed;
+    other values are SI.
     """
     fields: dict[str, object] = {}
     for item in filter(None, (s.strip() for s in spec.split(","))):
@@ -49,9 +50,10 @@ def parse_phase(spec: str, index: int) -> tuple[Phase, float]:
             raise InputError(f"--phase[{index}].{name}", raw, "a number (diameter with a unit)")
         value, unit = float(m.group(1)), m.group(2).lower()
         if name == "diameter":
-            if unit and unit not in _LENGTH_UNITS:
-                raise InputError(f"--phase[{index}].diameter", raw, "a length in m, cm, mm or um")
-            value *= _LENGTH_UNITS.get(unit, 1.0)
+            if unit not in _LENGTH_UNITS:
+                raise InputError(f"--phase[{index}].diameter", raw,
+                                 "a length with its unit: m, cm, mm or um (e.g. d=5mm)")
+            value *= _LENGTH_UNITS[unit]
         elif unit:
             raise InputError(f"--phase[{index}].{name}", raw, "a plain number (SI units)")
         fields[name] = value
@@ -65,14 +67,27 @@ def parse_phase(spec: str, index: int) -> tuple[Phase, float]:
     return phase, fraction
 
 
+def parse_numbers(option: str, values: list[str]) -> list[float]:
+    """Floats from an option's values, each of which may be a comma list ("1e-3,0.01")."""
+    numbers = []
+    for item in (v for value in values for v in value.split(",")):
+        try:
+            numbers.append(float(item))
+        except ValueError:
+            raise InputError(option, item, "numbers (several after one flag, or a comma "
+                                           "list)") from None
+    return numbers
+
+
 @app.command()
 def predict(
     phase: list[str] = typer.Option(None, "--phase", "-p",
                                     help="A phase: d=5mm,rho=1050,mu=0.53,e=0.6,frac=0.5 "
                                          "(repeat for each phase)."),
     mixture: Path = typer.Option(None, "--mixture", "-m", help="A mixture TOML file."),
-    I: list[float] = typer.Option([1e-3, 1e-2, 0.1, 1.0], "--I",
-                                  help="Inertial numbers (repeat, or space separated)."),
+    I: list[str] = typer.Option(["1e-3", "1e-2", "0.1", "1.0"], "--I",
+                                help="Inertial numbers: several after one flag (--I 1e-3 0.01), "
+                                     "a comma list (--I 1e-3,0.01) or the flag repeated."),
     normalise: bool = typer.Option(False, "--normalise",
                                    help="Rescale fractions to sum to 1."),
     phase_law: str = typer.Option("auto", help="Per-phase coefficients: auto, friction or "
@@ -92,7 +107,10 @@ def predict(
         phases, fractions = [p for p, _ in parsed], [f for _, f in parsed]
         mix = (Mixture.normalised(phases, fractions) if normalise
                else Mixture(tuple(phases), tuple(fractions)))
-    result = model_predict(mix, I, phase_law=phase_law, psd_weighting=psd_weighting)
+    result = model_predict(mix, parse_numbers("--I", I), phase_law=phase_law,
+                           psd_weighting=psd_weighting)
+    for note in result.warnings:
+        err_console.print(f"warning: {note}", markup=False)
     if as_json:
         typer.echo(json.dumps(result.as_dict()))
         return

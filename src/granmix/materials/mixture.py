@@ -24,6 +24,10 @@ from granmix.materials.phase import (
 )
 
 FRACTION_SUM_TOLERANCE = 1e-9
+# Diameters that differ by less than this fraction of the largest are one size: a mixture whose
+# phases differ only in density or friction has delta = S = 0 exactly, whatever the rounding of
+# its moments (docs/model.md#size-corrections).
+SAME_SIZE_TOLERANCE = 1e-9
 PSDWeighting = Literal["number", "volume"]
 
 
@@ -150,8 +154,17 @@ class Mixture:
         """Volume-weighted particle friction mu_p,mix = sum eps_i mu_p,i [-]."""
         return float(np.dot(self.volume_fractions, [p.friction for p in self.phases]))
 
+    @property
+    def is_single_size(self) -> bool:
+        """True when every phase has the same diameter (within SAME_SIZE_TOLERANCE relative)."""
+        d = self.diameters
+        return float(d.max() - d.min()) <= SAME_SIZE_TOLERANCE * float(d.max())
+
     def radius_moments(self, weighting: PSDWeighting = "number") -> tuple[float, float, float]:
-        """(<r>, <dr^2>, <dr^3>) with dr = r - <r>, over the number (default) or volume PSD."""
+        """(<r>, <dr^2>, <dr^3>) with dr = r - <r>, over the number (default) or volume PSD.
+
+        A single-size mixture has <dr^2> = <dr^3> = 0 exactly (not round-off).
+        """
         if weighting == "number":
             w = self.number_fractions
         elif weighting == "volume":
@@ -160,6 +173,8 @@ class Mixture:
             raise InputError("psd_weighting", weighting, "'number' or 'volume'")
         r = 0.5 * self.diameters
         mean = float(np.dot(w, r))
+        if self.is_single_size:
+            return mean, 0.0, 0.0
         dr = r - mean
         return mean, float(np.dot(w, dr**2)), float(np.dot(w, dr**3))
 
@@ -169,10 +184,9 @@ class Mixture:
         return math.sqrt(max(m2, 0.0)) / mean
 
     def skewness(self, weighting: PSDWeighting = "number") -> float:
-        """S = <dr^3> / <dr^2>^(3/2) [-]; defined as 0 for a monodisperse set."""
-        mean, m2, m3 = self.radius_moments(weighting)
-        # Relative threshold: sizes equal to round-off count as monodisperse.
-        if m2 <= (1e-12 * mean) ** 2:
+        """S = <dr^3> / <dr^2>^(3/2) [-]; defined as 0 for a single-size set."""
+        _, m2, m3 = self.radius_moments(weighting)
+        if m2 == 0.0:
             return 0.0
         return m3 / m2**1.5
 

@@ -84,6 +84,14 @@ SIZE_CORRECTIONS: dict[str, tuple[float, float, float]] = {
 }
 
 #: Cubic coefficients (c3, c2, c1, c0) in L = ln I of eqs. (34) and (35).
+# The span of the paper's data the laws were fitted on: top-plate speeds 1e-4 to 32 m/s at
+# P = 2 kPa in a bed of ~20 D43 give I from ~4e-6 to ~1; friction 0.09 <= mu_p <= 0.8; size
+# ratios up to ~3 (delta <= 0.36). Outside it the laws extrapolate (phi(I) turns negative near
+# I ~ 1e2): predict says so (docs/model.md#range).
+FITTED_I_RANGE = (4e-6, 1.0)
+FITTED_FRICTION_RANGE = (0.09, 0.8)
+FITTED_MAX_DELTA = 0.36
+
 KIM_KAMRIN_CUBIC = (0.0013, 0.0315, 0.5276, -0.6357)
 MODIFIED_CUBIC = (0.0024, 0.0543, 0.6704, 0.7036)
 SCALING_EXPONENT = 1.0 / 6.0
@@ -147,9 +155,12 @@ def size_correction(name: str, delta: float, S: float) -> float:
 def size_corrected(base: RheologyParams, delta: float, S: float) -> RheologyParams:
     """Add the size-mixture corrections to volume-weighted parameters (eqs. 28-33).
 
-    The corrections apply to polydisperse mixtures only: for delta = 0 (monodisperse, density
-    and friction mixtures) the base parameters are returned unchanged, because Table I's
-    constant terms C1, D1 are fit offsets of the size-mixture data, not of the monodisperse set.
+    The corrections apply to mixtures of more than one grain size only: for delta = 0
+    (monodisperse, density and friction mixtures) the base parameters are returned unchanged,
+    because Table I's constant terms C1, D1 are fit offsets of the size-mixture data, not of the
+    monodisperse set. So the model steps by C1 (D1) between one size and two sizes however close:
+    that step is the paper's fit, not rounding, because ``Mixture`` returns delta = 0 exactly for
+    diameters equal within ``SAME_SIZE_TOLERANCE`` (docs/model.md#size-corrections).
     """
     if delta == 0.0:
         return base
@@ -180,15 +191,42 @@ class Prediction:
     I: np.ndarray
     mu: np.ndarray
     phi: np.ndarray
+    warnings: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
-        """JSON-ready dict: {"mixture": {...}, "params": {...}, "points": [{I, mu, phi}]}."""
+        """JSON-ready dict: {"mixture": {...}, "params": {...}, "points": [{I, mu, phi}],
+        "warnings": [...]} (warnings: where the laws extrapolate, see outside_fitted_range)."""
         return {
             "mixture": dict(self.mixture),
             "params": self.params.as_dict(),
             "points": [{"I": float(i), "mu": float(m), "phi": float(p)}
                        for i, m, p in zip(self.I, self.mu, self.phi, strict=True)],
+            "warnings": list(self.warnings),
         }
+
+
+def outside_fitted_range(stats: dict[str, float], I) -> list[str]:
+    """Sentences naming each input outside the span the paper's laws were fitted on.
+
+    ``stats`` is ``Mixture.summary()``; I the inertial numbers [-]. Empty when all lie inside
+    FITTED_I_RANGE, FITTED_FRICTION_RANGE and delta <= FITTED_MAX_DELTA.
+    """
+    notes = []
+    I = np.atleast_1d(np.asarray(I, dtype=float))
+    lo, hi = FITTED_I_RANGE
+    out = I[(I < lo) | (I > hi)]
+    if out.size:
+        values = ", ".join(f"{v:.3g}" for v in out)
+        notes.append(f"I = {values} lies outside the fitted range {lo:g} <= I <= {hi:g}: "
+                     "the laws are extrapolated there")
+    f_lo, f_hi = FITTED_FRICTION_RANGE
+    if not f_lo <= stats["mu_p"] <= f_hi:
+        notes.append(f"mu_p = {stats['mu_p']:.3g} lies outside the fitted range "
+                     f"{f_lo:g} <= mu_p <= {f_hi:g}")
+    if stats["delta"] > FITTED_MAX_DELTA:
+        notes.append(f"delta = {stats['delta']:.3g} lies above the fitted range "
+                     f"(delta <= {FITTED_MAX_DELTA:g}, size ratios up to ~3)")
+    return notes
 
 
 def predict(mixture: Mixture, I, *, phase_law: PhaseLaw = "auto",
@@ -206,8 +244,10 @@ def predict(mixture: Mixture, I, *, phase_law: PhaseLaw = "auto",
     if np.any(bad):
         raise InputError("I", float(I[bad][0]), "finite numbers > 0")
     params = mixture_params(mixture, phase_law=phase_law, psd_weighting=psd_weighting)
-    check_params(params, mixture.summary(psd_weighting))
-    return Prediction(mixture.summary(psd_weighting), params, I, params.mu(I), params.phi(I))
+    stats = mixture.summary(psd_weighting)
+    check_params(params, stats)
+    return Prediction(stats, params, I, params.mu(I), params.phi(I),
+                      tuple(outside_fitted_range(stats, I)))
 
 
 def check_params(params: RheologyParams, stats: dict[str, float] | None = None) -> None:
