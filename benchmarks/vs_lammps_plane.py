@@ -4,7 +4,7 @@
     .venv/bin/python benchmarks/vs_lammps_plane.py --cases 4000
 
 Problem: the plane-shear cell of ``granmix.campaign.lammps_backend.bench.plane_bench_config``
-(monodisperse 5 mm grains, SPEC defaults: k_n = 1e4 P d, e = 0.6, mu_p = 0.53, dt = t_c / 50;
+(monodisperse 5 mm grains, default law: k_n = 1e4 P d, e = 0.6, mu_p = 0.53, dt = t_c / 50;
 P = 2 kPa, I = 0.1, no gravity). State: about 4000 flow grains between two rough plates of two
 frozen-grain layers (Lx = Lz = 14 D43, 18.4 D43 of bed), compacted and ramped by the numba
 engine's own protocol (``plane_bench_cell``), so both engines start sheared and dense. 32000:

@@ -1,4 +1,4 @@
-"""Checkpoint files (issue 8): exact round trip, atomic writes keeping the newest two, and every
+"""Checkpoint files: exact round trip, atomic writes keeping the newest two, and every
 kind of damaged file detected with a clear error and skipped for the previous checkpoint."""
 
 import errno

@@ -1,4 +1,4 @@
-"""Nothing lost (issue 8): a run killed with SIGKILL at a random step and resumed from its
+"""Nothing lost: a run killed with SIGKILL at a random step and resumed from its
 checkpoints writes exactly the snapshots of an uninterrupted run; SIGTERM leaves a valid
 checkpoint and a readable snapshot file; bad output folders fail cleanly (real DEM runs of a
 138-grain Lees-Edwards box and a 106-grain plane-shear cell, about a second each)."""

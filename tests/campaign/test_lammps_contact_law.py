@@ -1,9 +1,9 @@
-"""The contact law translated to LAMMPS gives SPEC.md's restitution for every phase pair.
+"""The contact law translated to LAMMPS gives the requested restitution for every phase pair.
 
 A head-on binary collision (no rotation, no friction involved) in LAMMPS with the lines of
 :func:`granmix.campaign.lammps_backend.script.pair_commands`: the rebound speed over the approach
 speed is the pair's e_ij. In a 2-5 mm mixture one ``gran/hooke/history`` damping rate would
-give 0.60 / 0.49 / 0.08 for small-small / small-large / large-large (issue 7), so the mixture
+give 0.60 / 0.49 / 0.08 for small-small / small-large / large-large, so the mixture
 goes through ``pair granular`` with ``damping coeff_restitution``; one phase through
 ``gran/hooke/history`` with gamma_n = eta_n / m*.
 """

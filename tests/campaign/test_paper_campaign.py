@@ -1,4 +1,4 @@
-"""The shipped campaign configs are valid sweeps and cover SPEC.md section 9."""
+"""The shipped campaign configs are valid sweeps and cover docs/model.md#the-papers-campaign."""
 
 from pathlib import Path
 

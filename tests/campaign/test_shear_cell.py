@@ -53,7 +53,7 @@ def test_run_writes_outputs_and_metadata(example_run):
 def test_servo_holds_the_plate_stress_within_one_percent(example_run):
     _, out = example_run
     info = json.loads((out / "run.json").read_text())
-    # Mean plate normal stress over the sampling window against P (issue 4: within 1 %).
+    # Mean plate normal stress over the sampling window against P: within 1 %.
     assert info["pressure_error"] < 0.01
     assert info["plate_normal_stress"] == pytest.approx(info["pressure"], rel=0.01)
 

@@ -63,7 +63,7 @@ def test_line_integral_matches_fine_quadrature():
         ref, _ = integrate.quad(lambda s, p=p, b=b: lucy_psi(np.linalg.norm(p - s * b), C), 0, 1,
                                 epsabs=1e-13 / C**3, epsrel=1e-12, limit=400)
         worst = max(worst, abs(lucy_line(p, b, C) - ref))
-    # SPEC: quadrature error below 1e-6 relative to the kernel's peak; the closed form does better
+    # A quadrature must err below 1e-6 relative to the kernel's peak; the closed form does better
     assert worst < 1e-9 * lucy_psi(0.0, C)
 
 

@@ -1,4 +1,4 @@
-"""Run-config validation: each bad field is refused with a line naming it (SPEC.md, issue 4/8)."""
+"""Run-config validation: each bad field is refused with a line naming it."""
 
 import tomllib
 

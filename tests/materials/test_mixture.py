@@ -1,4 +1,4 @@
-"""Mixture statistics against hand computations (SPEC.md section 2)."""
+"""Mixture statistics against hand computations (docs/model.md)."""
 
 import math
 
@@ -30,7 +30,7 @@ def test_bidisperse_2_5mm_5050_by_volume_matches_hand_computation():
     delta, S = _number_moments([1.0, 2.5], [125, 8])
     assert mix.polydispersity() == pytest.approx(delta, rel=1e-12)
     assert mix.skewness() == pytest.approx(S, rel=1e-12)
-    # Values quoted in SPEC.md section 2 (3 significant figures there).
+    # Values quoted in docs/model.md#mixture-statistics (3 significant figures there).
     assert mix.polydispersity() == pytest.approx(0.327, abs=5e-4)
     assert mix.skewness() == pytest.approx(3.70, abs=5e-3)
     # D43 over particles: sum d^4 / sum d^3 with the same counts.

@@ -1,4 +1,4 @@
-"""Pair tables: effective mass, friction rules, restitution -> damping (SPEC.md sections 2-3)."""
+"""Pair tables: effective mass, friction rules, restitution -> damping (docs/contact-law.md)."""
 
 import math
 

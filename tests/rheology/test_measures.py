@@ -1,4 +1,4 @@
-"""Measures (SPEC.md section 7) on hand-made tensors and on synthetic sheared runs."""
+"""Measures (docs/measures.md) on hand-made tensors and on synthetic sheared runs."""
 
 import json
 

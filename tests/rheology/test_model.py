@@ -87,7 +87,7 @@ def test_size_mixture_2_5mm_against_table_1():
     got = model.predict(mix, 0.05).params.as_dict()
     for k, (c1, c2, c3) in table.items():
         assert got[k] == pytest.approx(PAPER_MONO[k] + c1 + c2 * delta + c3 * S * delta**2)
-    # SPEC.md section 2: the paper's laws give phi = 0.6286 at I = 0.05 for this mixture.
+    # docs/model.md#mixture-statistics: the laws give phi = 0.6286 at I = 0.05 for this mixture.
     assert model.predict(mix, 0.05).phi[0] == pytest.approx(0.6286, abs=1e-4)
 
 

@@ -1,4 +1,4 @@
-"""Snapshot files give back exactly the frames written (SPEC.md section 5)."""
+"""Snapshot files give back exactly the frames written."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""granmix.cg: coarse graining (SPEC.md section 6) as grid x kernel x fields.
+"""granmix.cg: coarse graining (docs/coarse-graining.md) as grid x kernel x fields.
 
 The compute object :class:`CoarseGrainer` accumulates frames on a :class:`YGrid` (x-z averaged
 planar profiles, via the Lucy kernel's exact marginal) or a :class:`Grid3D`.

@@ -6,7 +6,7 @@
 >>> cg.stress            # time-averaged total stress (n_bins, 3, 3) [Pa]
 >>> ds = cg.to_dataset() # xarray.Dataset, units and long names in attrs
 
-Fields (SPEC.md section 6, MercuryCG definitions), per frame, then averaged over frames:
+Fields (docs/coarse-graining.md, MercuryCG definitions), per frame, then averaged over frames:
 rho = sum m psi, phi = sum V psi, j = sum m v psi, sigma^k = sum m v v psi - j j / rho,
 sigma^c = sum f_ij (x) (x_i - x_j) int psi (compression positive), boundary interaction force
 density t = sum F psi(r - p) at flowing-frozen contacts. Time-averaged velocity V = <j> / <rho>
@@ -35,9 +35,9 @@ class CoarseGrainer:
     grid : YGrid or Grid3D
         Where the fields are evaluated (x-z averaged profiles, or 3D point values).
     kernel : str
-        Kernel name; only ``"lucy"`` (SPEC.md section 6).
+        Kernel name; only ``"lucy"`` (docs/coarse-graining.md#lucy-kernel).
     cutoff : float
-        Kernel cutoff c [m] (SPEC default 2 D43). Its standard deviation per axis is c / sqrt(12).
+        Kernel cutoff c [m] (default 2 D43). Its standard deviation per axis is c / sqrt(12).
     keep_frames : bool, optional
         Keep every frame's fields (needed for block-averaged errors). Default: True on a YGrid,
         False on a Grid3D.
@@ -216,7 +216,7 @@ class CoarseGrainer:
             else "point values",
             "n_frames": self.n_frames,
             "stress_sign": "compression positive",
-            "definitions": "Weinhart et al. 2013 / MercuryCG; granmix SPEC.md section 6",
+            "definitions": "Weinhart et al. 2013 / MercuryCG; granmix docs/coarse-graining.md",
         }
 
     def to_dataset(self, include_frames: bool = False) -> xr.Dataset:

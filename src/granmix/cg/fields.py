@@ -1,4 +1,4 @@
-"""The fields of one frame on one grid (SPEC.md section 6): scatter the sources, then combine.
+"""The fields of one frame on one grid (docs/coarse-graining.md#fields): scatter, then combine.
 
 ``frame_fields`` returns the per-frame densities from which every time-averaged field follows:
 rho, phi, momentum, kinetic_stress (sum m v v psi - j j / rho, fluctuations about this frame's

@@ -3,7 +3,7 @@
 Both place their points at the centres of equal cells. On a :class:`YGrid` the fields are x-z
 averages over the periodic box (computed with the kernel's exact x-z marginal); on a
 :class:`Grid3D` they are point values. A 3D grid spans the box in x and z so that the periodic
-images are grid rolls; in y it may cover any range (SPEC.md section 6).
+images are grid rolls; in y it may cover any range (docs/coarse-graining.md#planar-profiles).
 """
 
 from __future__ import annotations

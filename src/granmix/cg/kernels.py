@@ -1,7 +1,7 @@
 """The Lucy coarse-graining kernel, its exact x-z marginal and its exact line integrals.
 
-SPEC.md section 6 (after Lucy 1977, Weinhart et al. 2013, MercuryCG): with cutoff ``c`` and
-``a = |r| / c``,
+docs/coarse-graining.md#lucy-kernel (after Lucy 1977, Weinhart et al. 2013, MercuryCG): with
+cutoff ``c`` and ``a = |r| / c``,
 
     psi(r) = 105 / (16 pi c^3) * (1 - 6 a^2 + 8 a^3 - 3 a^4)   for a < 1, else 0,
 

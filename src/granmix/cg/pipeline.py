@@ -19,8 +19,8 @@ from granmix.cg.coarse_grainer import CoarseGrainer
 from granmix.cg.grids import YGrid
 from granmix.core.errors import InputError
 
-DEFAULT_CUTOFF_D43 = 2.0  # SPEC.md section 6
-DEFAULT_WALL_EXCLUSION_D43 = 3.0  # SPEC.md section 6
+DEFAULT_CUTOFF_D43 = 2.0  # docs/coarse-graining.md#cutoff-and-standard-deviation
+DEFAULT_WALL_EXCLUSION_D43 = 3.0  # docs/measures.md#analysis-modes
 DEFAULT_N_BINS = 50
 
 

@@ -1,4 +1,4 @@
-"""Turn a frame into the weighted segment sources that the kernel sums scatter (SPEC.md sec. 6).
+"""A frame as the weighted segment sources the kernel sums scatter (docs/coarse-graining.md).
 
 Columns of the particle weights (``PARTICLE_COLUMNS``): mass m [kg], volume V [m^3], momentum
 m v (3) [kg m/s], m v v (9, row-major) [kg m^2/s^2]. Frozen (wall) particles are left out.

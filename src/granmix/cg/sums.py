@@ -3,7 +3,7 @@
 Every coarse-grained field is a sum over *sources*, each a segment ``start + s * seg``
 (``s`` in [0, 1]) carrying a weight vector ``w``: a particle is a segment of length zero weighted
 by (m, V, m v, m v v), a contact a branch weighted by its force-branch tensor, a boundary
-interaction a point weighted by its force (SPEC.md section 6). One kernel per grid type does all of
+interaction a point weighted by its force. One kernel per grid type does all of
 them, with the exact line integral of the Lucy kernel (kernels.py), so that particle and contact
 fields see exactly the same periodic images.
 

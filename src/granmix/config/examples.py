@@ -5,7 +5,7 @@ from __future__ import annotations
 from granmix.core.errors import InputError
 
 SIMPLE_SHEAR = """\
-# granmix run config: plane shear of a monodisperse 5 mm bed, no gravity (SPEC.md section 4).
+# granmix run config: plane shear of a monodisperse 5 mm bed, no gravity (docs/cells.md).
 # Units: SI unless the key says otherwise; cell lengths in D43; protocol times in
 # t_p = D43 sqrt(rho_s / P) or in shear strain. Every key is optional but [state].
 seed = 1                        # reproducible packing and run

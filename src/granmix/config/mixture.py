@@ -36,7 +36,7 @@ from granmix.materials.phase import (
 
 
 class PhaseConfig(BaseModel):
-    """One phase; diameter in mm as the key says (SPEC.md section 1)."""
+    """One phase; diameter in mm as the key says (docs/cells.md#axes-and-units)."""
 
     model_config = ConfigDict(extra="forbid")
 

@@ -23,7 +23,7 @@ class _Section(BaseModel):
 
 
 class CellConfig(_Section):
-    """Geometry (SPEC.md section 4)."""
+    """Geometry (docs/cells.md)."""
 
     kind: Literal["plane_shear", "lees_edwards"] = "plane_shear"
     length_x: float = Field(10.0, ge=3.0, le=1000.0, description="Lx [D43]")
@@ -68,7 +68,7 @@ class StateConfig(_Section):
 
 
 class ProtocolConfig(_Section):
-    """Compaction, ramp, steady-state detection (SPEC.md section 4)."""
+    """Compaction, ramp, steady-state detection (docs/protocol.md)."""
 
     compaction_time: float = Field(30.0, gt=0.0, le=1e6,
                                    description="compaction under P, shear off [t_p]")
@@ -108,7 +108,7 @@ class SamplingConfig(_Section):
 
 
 class ContactConfig(_Section):
-    """Contact law (SPEC.md section 3; MFIX-DEM defaults)."""
+    """Contact law (docs/contact-law.md#defaults; MFIX-DEM defaults)."""
 
     normal: Literal["hooke", "hertz"] = "hooke"
     history: Literal["mfix", "projected"] = "mfix"
@@ -145,7 +145,7 @@ class EngineConfig(_Section):
 
 
 class AnalysisConfig(_Section):
-    """Coarse-graining defaults written with the run (SPEC.md section 6)."""
+    """Coarse-graining defaults written with the run (docs/coarse-graining.md)."""
 
     cutoff: float = Field(2.0, gt=0.0, le=100.0, description="Lucy cutoff c [D43]")
     wall_exclusion: float = Field(3.0, ge=0.0, le=100.0, description="[D43] from each wall")
@@ -153,7 +153,7 @@ class AnalysisConfig(_Section):
 
 
 class CheckpointConfig(_Section):
-    """Checkpoints for an exact restart (``granmix run --resume``; issue 8).
+    """Checkpoints for an exact restart (``--resume``; docs/protocol.md#checkpoints-and-resume).
 
     A checkpoint is written at the first protocol chunk boundary after ``every_steps`` time
     steps or ``every_minutes`` of wall time since the previous one (whichever comes first; a

@@ -4,7 +4,7 @@
 Arrays are structure-of-arrays, float64 for real quantities, SI units. Frames are frozen
 dataclasses holding read-only arrays; analysis code accepts any object with the same attributes.
 
-Conventions (SPEC.md section 1): x = flow, y = gradient (wall-normal), z = vorticity; periodic in
+Conventions (docs/cells.md): x = flow, y = gradient (wall-normal), z = vorticity; periodic in
 x and z. A Lees-Edwards box is periodic in y too, with the image at ``y + Ly`` shifted by
 ``xy_offset`` in x (and moving with ``+ gammadot * Ly`` in x).
 """

@@ -1,4 +1,4 @@
-"""granmix.engine: a verified soft-sphere DEM engine in numba (SPEC.md section 3).
+"""granmix.engine: a verified soft-sphere DEM engine in numba (docs/contact-law.md).
 
 Public API
 ----------
@@ -16,7 +16,7 @@ Public API
 
 Design notes
 ------------
-- Contact law (DESIGN.md 1): normal (hooke | hertz), damping (MFIX restitution-based),
+- Contact law (docs/contact-law.md): normal (hooke | hertz), damping (MFIX restitution-based),
   tangential (linear_history | mindlin | none, history 'mfix' or 'projected'), rolling
   (none | MFIX MEW_R) are small ``@njit`` functions (``contact/models.py``) selected by integer
   codes inside module-level kernels; ``contact/pair.py`` composes them for one contact; the same
@@ -24,8 +24,9 @@ Design notes
   expressions. m* is computed per contact from the two particles' masses (frozen: inverse mass
   0, so m* = m_i), hence ``eta_n = 2 beta_ij sqrt(m* k_n)`` is exact for any PSD and equals
   MFIX's per-phase-pair table for monosized phases.
-- Sign convention (MFIX): ``v_rel = v_i - v_j + (a_i w_i + a_j w_j) x n``, n from i to j; SPEC.md
-  writes ``v_j - v_i`` for the translational part, which is a typo (the dashpot would attract).
+- Sign convention (MFIX): ``v_rel = v_i - v_j + (a_i w_i + a_j w_j) x n``, n from i to j;
+  ``v_j - v_i`` for the translational part would make the dashpot attract
+  (docs/departures.md#contact-law).
 - Neighbours: cell list (cells >= 2 R_max + skin) + CSR Verlet half list with per-pair cutoff
   ``R_i + R_j + skin``; each pair's periodic image fixed at the build (one byte, ``images.py``;
   positions are wrapped only at builds, as LAMMPS' ghosts); rebuilt when the displacements
@@ -42,7 +43,7 @@ Design notes
   chunks' pairs spilled into (``neighbours.spill_rows``), in chunk order: no atomics and
   bit-identical results for a given chunk count, whatever the thread count. The OpenMP
   threading layer is selected here (about 4 us per parallel region against about 200 us for
-  TBB, DESIGN.md).
+  TBB, docs/design.md#the-engine).
 - Integrators: symplectic Euler (MFIX default) and velocity Verlet; many steps per compiled call
   (``loop.advance``), so Python runs only between rebuilds and callbacks. With forces
   evaluated at the latest velocities the two produce the same positions (leapfrog
@@ -64,7 +65,7 @@ Design notes
 
 import numba as _numba
 
-# Select OpenMP before any parallel kernel runs (DESIGN.md: ~4 us per region vs ~200 us TBB).
+# Select OpenMP before any parallel kernel runs (docs/design.md#the-engine: ~4 vs ~200 us).
 # A user who set NUMBA_THREADING_LAYER explicitly keeps their choice.
 if _numba.config.THREADING_LAYER in ("default", "", None):
     _numba.config.THREADING_LAYER = "omp"

@@ -1,4 +1,4 @@
-"""The Boundary: periodic images, Lees-Edwards shear and planar walls in one place (DESIGN.md 3).
+"""The Boundary: periodic images, Lees-Edwards shear and planar walls in one place (docs/cells.md).
 
 x and z are always periodic. y is either
 

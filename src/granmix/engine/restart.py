@@ -1,4 +1,4 @@
-"""Export / import of a running system as plain numpy arrays (exact restart, issue 8).
+"""Export / import of a running system as plain numpy arrays (exact restart, docs/design.md).
 
 The export holds the particles in the engine's internal (cell-sorted) order, the neighbour list
 with every pair's tangential spring, the wall springs, the displacement reference and the

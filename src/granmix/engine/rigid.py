@@ -1,4 +1,4 @@
-"""Rigid groups of frozen particles: the kernel table and the servo defaults (SPEC.md 4)."""
+"""Rigid groups of frozen particles: the kernel table and the servo defaults (docs/cells.md)."""
 
 from __future__ import annotations
 

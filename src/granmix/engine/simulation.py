@@ -66,7 +66,7 @@ _PER_PARTICLE = ("x", "v", "w", "f", "torque", "radius", "mass", "inv_mass", "in
 
 
 class Simulation(RigidGroupMixin):
-    """A soft-sphere DEM system (SPEC.md section 3).
+    """A soft-sphere DEM system (docs/contact-law.md, docs/timestep.md).
 
     Parameters
     ----------

@@ -121,7 +121,7 @@ class State:
 
 @dataclass
 class PressureServo:
-    """Force-controlled y motion of a rigid group (the shear cell's top plate, SPEC.md 4).
+    """Force-controlled y motion of a rigid group (a top plate, docs/cells.md#top-plate-servo).
 
     The external load is ``F_ext = direction * pressure * area`` along y (``direction = -1``
     pushes a top plate down onto the grains). Two laws:
@@ -172,7 +172,7 @@ class RigidGroup:
 
 @dataclass
 class BoxServo:
-    """Constant-pressure Lees-Edwards box (SPEC.md section 4, bulk alternative).
+    """Constant-pressure Lees-Edwards box (docs/cells.md#box-servo, bulk alternative).
 
     Each step the box measures ``sigma_yy = (sum m v_y^2 - sum f_y b_y) / V`` and rescales its
     height affinely with ``d ln Ly / dt = (sigma_yy - pressure) / (modulus * time_constant)``

@@ -1,4 +1,4 @@
-"""Contact duration and the time-step rule (SPEC.md section 3; MFIX DTSOLID).
+"""Contact duration and the time-step rule (docs/timestep.md; MFIX DTSOLID).
 
 ``t_c = pi / sqrt(k_n/m* - (eta_n/(2 m*))^2)`` with ``eta_n = 2 beta sqrt(m* k_n)``, i.e.
 ``t_c = pi sqrt(m*/k_n) / sqrt(1 - beta^2)``; the default step is ``dt = t_c/50`` (minimum over

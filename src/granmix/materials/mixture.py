@@ -1,8 +1,9 @@
-"""A mixture of phases by volume fraction, and its statistics (SPEC.md section 2).
+"""A mixture of phases by volume fraction, and its statistics (docs/model.md#mixture-statistics).
 
 Statistics follow the paper: D43 = sum d^4 / sum d^3 over particles, rho_s and mu_p,mix volume
 weighted, and the polydispersity delta and skewness S of the NUMBER distribution of radii
-(Ogarko & Luding 2012; SPEC.md explains the choice; ``psd_weighting="volume"`` is the option).
+(Ogarko & Luding 2012; docs/model.md#mixture-statistics explains the choice;
+``psd_weighting="volume"`` is the option).
 """
 
 from __future__ import annotations

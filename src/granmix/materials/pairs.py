@@ -1,4 +1,4 @@
-"""Per-phase-pair tables for the contact law (SPEC.md sections 2-3).
+"""Per-phase-pair tables for the contact law (docs/contact-law.md#per-pair-tables).
 
 A wall (frozen) particle has infinite mass, so against it the effective mass m* is the flowing
 grain's mass. Tables are symmetric ``(n_phases, n_phases)`` float64 arrays, ready to hand to
@@ -45,7 +45,7 @@ def damping_ratio(e: float) -> float:
     """beta(e) = |ln e| / sqrt(pi^2 + ln^2 e) [-], so that eta_n = 2 beta sqrt(m* k_n).
 
     This is the MFIX-DEM relation between the normal restitution e and the dashpot of the linear
-    spring-dashpot (SPEC.md section 3); e = 1 gives 0, e -> 0 gives 1 (critical damping).
+    spring-dashpot (docs/contact-law.md#damping); e = 1 gives 0, e -> 0 gives 1 (critical damping).
     """
     e = check_range("restitution", e, 0.0, 1.0, lo_open=True)
     le = math.log(e)

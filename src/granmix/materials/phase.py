@@ -1,4 +1,4 @@
-"""A granular phase: one kind of grain (SPEC.md section 2)."""
+"""A granular phase: one kind of grain (docs/model.md#mixture-statistics)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from granmix.core.errors import InputError
 
-#: Paper defaults (SPEC.md section 2).
+#: Paper defaults (docs/contact-law.md#per-pair-tables).
 DEFAULT_DENSITY = 1050.0  # [kg/m^3]
 DEFAULT_FRICTION = 0.53  # [-]
 DEFAULT_RESTITUTION = 0.6  # [-]

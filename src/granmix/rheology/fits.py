@@ -1,4 +1,4 @@
-"""Weighted fits of the paper's rheology laws with 95 % confidence intervals (SPEC.md section 8).
+"""Weighted fits of the paper's rheology laws with 95 % confidence intervals (docs/fits.md).
 
 - mu(I) = mu1 + (mu2 - mu1) / (1 + I0 / I)   (paper eq. 8), with mu2 > mu1 > 0 and I0 > 0;
 - phi(I) = phic - a I^gamma                  (paper eq. 9), with 0 < phic < 0.74, a > 0 and

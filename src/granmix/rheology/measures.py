@@ -1,4 +1,4 @@
-"""Rheological measures from coarse-grained fields (SPEC.md section 7) and the run pipeline.
+"""Rheological measures from coarse-grained fields (docs/measures.md) and the run pipeline.
 
 Formulas (stress compression positive, ``sigma = sigma^k + sigma^c``; the symmetric part is used
 for shear components, since a sheared packing's contact stress is not exactly symmetric):
@@ -74,7 +74,7 @@ def _ratio(num, den):
 
 
 def friction_2d(sigma) -> np.ndarray:
-    """mu = sqrt(((sxx - syy)/2)^2 + sxy^2) / P (SPEC.md section 7, the paper's mu)."""
+    """mu = sqrt(((sxx - syy)/2)^2 + sxy^2) / P (docs/measures.md#friction, the paper's mu)."""
     s = np.asarray(sigma)
     dev = np.sqrt((0.5 * (s[..., 0, 0] - s[..., 1, 1])) ** 2 + _sym_xy(s) ** 2)
     return _ratio(dev, pressure(s))
@@ -139,7 +139,7 @@ def measures(rho, phi, vx_gradient, kinetic_stress, stress, d43: float, rho_s: f
 
 # ---------------------------------------------------------------------------- analysis region
 def infer_mode(attrs: dict) -> str:
-    """The analysis mode of a run from its metadata: geometry and gravity (SPEC.md section 4)."""
+    """The analysis mode of a run from its metadata: geometry and gravity (docs/measures.md)."""
     geometry = attrs.get("geometry", "plane_shear")
     if geometry == "lees_edwards":
         return "lees_edwards"
@@ -156,7 +156,7 @@ def analysis_mask(y, mode: str, bottom_y, top_y, exclusion: float) -> np.ndarray
         return np.ones(y.shape, bool)
     if bottom_y is None or top_y is None:
         raise InputError("frame.walls", "no bottom_y / top_y",
-                         f"wall positions for the {mode!r} analysis (SPEC.md section 7)")
+                         f"wall positions for the {mode!r} analysis (docs/measures.md)")
     hi = top_y - exclusion
     if mode == "slope":
         hi = min(hi, 0.5 * (bottom_y + top_y))
@@ -280,7 +280,7 @@ def coarse_grain_frames(frames, attrs: dict, *, cutoff: float | None = None,
         Run metadata: ``D43`` [m], ``rho_s`` [kg/m^3], ``geometry``, ``gravity`` (3,) [m/s^2],
         optionally ``config`` with an ``analysis`` section (cutoff, wall_exclusion, n_bins).
     cutoff : float, optional
-        Lucy cutoff [D43]; default the run's config, else 2 (SPEC.md section 6).
+        Lucy cutoff [D43]; default the run's config, else 2 (docs/coarse-graining.md).
     n_bins : int, optional
         y bins; default the run's config, else 50.
     wall_exclusion : float, optional

@@ -1,4 +1,4 @@
-"""The paper's closed-form rheology of granular mixtures (SPEC.md section 8).
+"""The paper's closed-form rheology of granular mixtures (docs/model.md).
 
 Every law is a small pure function; docstrings cite the equation of Breard, Fullard & Dufek
 ("The Rheology of Granular Mixtures with Varying Size, Density, Particle Friction and Flow
@@ -106,7 +106,7 @@ def friction_law(mu_p: float) -> RheologyParams:
 
     mu1 = 0.4674 - 0.2199 exp(-6.1427 mu_p); mu2 = 1.0806; I0 = 0.7306 - 0.2701 mu_p;
     phic = 0.5826 + 0.0457 exp(-4.4828 mu_p); a = 0.0952; gamma = 0.9249 - 0.2098 mu_p.
-    Fitted for 0.09 <= mu_p <= 0.8 (the equations as printed; see SPEC.md section 8).
+    Fitted for 0.09 <= mu_p <= 0.8 (the equations as printed; docs/model.md#friction-law).
     """
     return RheologyParams(
         mu1=0.4674 - 0.2199 * math.exp(-6.1427 * mu_p),

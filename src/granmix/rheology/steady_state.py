@@ -1,4 +1,4 @@
-"""Steady-state detection for a sheared run (SPEC.md section 4, "detect steady state").
+"""Steady-state detection for a sheared run (docs/protocol.md#steady-state).
 
 Criterion (documented, tested): a set of monitored time series (the top plate's shear force and
 the bed height, or any others) is steady at sample k when, over the trailing window of ``window``

@@ -1,4 +1,4 @@
-"""The cells of SPEC.md section 4, as plain descriptions that build an InitialState.
+"""The cells of docs/cells.md, as plain descriptions that build an InitialState.
 
 :class:`PlaneShearCell`: Lx x H x Lz, periodic in x and z, a fixed rough bottom plate, a loose
 bed, and a rough top plate (a rigid group: the engine imposes its x-velocity and servo-controls
@@ -8,7 +8,7 @@ at constant pressure (no walls).
 ``bed_height`` (and the LE box height) is the size the bed should have once compacted: the
 number of grains is ``phi_compacted * Lx * Lz * bed_height / (grain volume)`` with
 ``phi_compacted`` an estimate of the sheared solid fraction (default 0.58, close to phic =
-0.5858 of the paper's monodisperse fit, SPEC.md section 8). The grains are inserted at the loose
+0.5858 of the paper's monodisperse fit, docs/model.md). The grains are inserted at the loose
 solid fraction ``phi_loose`` (default 0.30) in a correspondingly taller region; the engine
 compacts them under the confining pressure. The actual bed height comes out of the engine.
 """
@@ -37,7 +37,7 @@ from granmix.setup.state import (
 )
 
 MIN_CELL_SIZE_D43 = 4.0  # thinner cells than 4 D43 have no bulk between the wall layers
-DEFAULT_LENGTH_D43 = 10.0  # Lx = Lz = 10 D43 (SPEC.md section 4)
+DEFAULT_LENGTH_D43 = 10.0  # Lx = Lz = 10 D43 (docs/cells.md)
 DEFAULT_BED_HEIGHT_D43 = 20.0
 DEFAULT_PHI_COMPACTED = 0.58
 DEFAULT_PHI_LOOSE = 0.30
@@ -95,7 +95,7 @@ def _warn_if_leaky(bottom, top, d_min, layers):
 
 @dataclass(frozen=True)
 class PlaneShearCell:
-    """The plane-shear cell of SPEC.md section 4 (paper Fig. 1), before compaction.
+    """The plane-shear cell of docs/cells.md (paper Fig. 1), before compaction.
 
     Parameters
     ----------

@@ -10,7 +10,7 @@ first layer lie in the plane ``y``: the plane facing the flow, ``walls["bottom_y
 
 Random monolayers with coverage up to about 0.84 (random close packing of discs) can be relaxed;
 the limit here is 0.82 (relaxation stays fast), and the default 0.80 leaves holes much smaller
-than a grain. The optional second layer (SPEC.md section 4) is another relaxed monolayer, each
+than a grain. The optional second layer (docs/cells.md#rough-plates) is another relaxed layer, each
 grain moved behind the first layer (away from the flow) until it just touches the first-layer
 grains in front of it, so that it nests into and closes the holes of the first layer.
 """

@@ -1,5 +1,5 @@
-"""Snapshots: a run's frames in HDF5 (SPEC.md section 5), exports for ParaView (VTK) and OVITO
-(LAMMPS dump), and atomic file writes for every output of the project."""
+"""Snapshots: a run's frames in HDF5 (docs/protocol.md#sampling), exports for ParaView (VTK)
+and OVITO (LAMMPS dump), and atomic file writes for every output of the project."""
 
 from granmix.snapshots.atomic import (
     atomic_open,

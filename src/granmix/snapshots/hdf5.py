@@ -1,6 +1,6 @@
 """A run's snapshots in one HDF5 file: :class:`SnapshotWriter` and :func:`open_snapshots`.
 
-File layout (SPEC.md section 5; the group layout is in :mod:`granmix.snapshots.schema`)::
+File layout (docs/protocol.md#sampling; the group layout is in :mod:`granmix.snapshots.schema`)::
 
     /            attrs: format = "granmix-snapshots", schema_version, granmix_version,
                         D43 [m], rho_s [kg/m^3], geometry ("plane_shear" | "lees_edwards"),

@@ -18,7 +18,7 @@ RESERVED_ATTRS = ("format", "schema_version", "granmix_version")
 def run_attrs(mixture: Mixture, geometry: str, gravity, config: dict | None = None,
               **extra) -> dict:
     """Root attributes for a run of ``mixture``: D43 [m], rho_s [kg/m^3], mu_p, delta and S
-    (number-weighted PSD, SPEC.md section 2), geometry, gravity (3,) [m/s^2], the config dict
+    (number-weighted PSD, docs/model.md), geometry, gravity (3,) [m/s^2], the config dict
     and any extra scalars (e.g. ``P=2000.0``, ``seed=7``)."""
     stats = mixture.summary()
     attrs = {"D43": stats["D43"], "rho_s": stats["rho_s"], "mu_p": stats["mu_p"],

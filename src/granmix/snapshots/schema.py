@@ -1,4 +1,4 @@
-"""One Frame <-> one HDF5 group: the on-disk layout of a granmix snapshot (SPEC.md section 5).
+"""One Frame <-> one HDF5 group: the on-disk layout of a snapshot (docs/protocol.md#sampling).
 
 Layout of a snapshot group (e.g. ``/snapshots/000012``)::
 

@@ -1,4 +1,4 @@
-"""The user-facing contact-law spec and its compile step (DESIGN.md point 1, SPEC.md section 3).
+"""The user-facing contact-law spec and its compile step (docs/contact-law.md).
 
 :class:`ContactLaw` names the sub-model of each slot with LAMMPS-style keywords and carries the
 named coefficients; :func:`compile_contact_law` checks it against a mixture and produces the
@@ -131,7 +131,7 @@ def compile_contact_law(spec: ContactLaw, mixture: Mixture, k_n: float, *,
     ----------
     spec : ContactLaw
     mixture : Mixture (phases give mu_p and e; the pair tables use ``friction_rule``)
-    k_n : normal stiffness [N/m] (one for every pair, SPEC.md section 3; unused by hertz)
+    k_n : normal stiffness [N/m] (one for every pair, docs/contact-law.md#stiffness; not hertz)
     friction_rule, restitution : passed to :func:`granmix.materials.pair_tables`
     """
     normal = _choice("normal", spec.normal, _NORMAL)

@@ -1,4 +1,4 @@
-"""Contact sub-models as small compiled functions selected by integer code (DESIGN.md point 1).
+"""Contact sub-models: small compiled functions selected by integer code (docs/contact-law.md).
 
 Each slot of a contact law (normal, damping, tangential, rolling) is a ``@njit`` function whose
 behaviour is chosen by an integer model code; the pair and wall kernels call them in sequence.
@@ -7,9 +7,9 @@ Codes, not closures, keep numba's on-disk cache valid across processes.
 Sign conventions (MFIX-DEM ``calc_force_dem``): ``n`` is the unit vector from particle i to j;
 ``v_rel = v_i - v_j + (a_i w_i + a_j w_j) x n`` is the velocity of i's contact point relative to
 j's; the force on i is ``F = -(k_n delta_n + eta_n v_n) n + F_t`` with ``v_n = v_rel . n``, and
-``F_t = -k_t xi - eta_t v_t``, ``xi <- xi + dt v_t`` (SPEC.md section 3; SPEC writes
-``v_j - v_i`` for the translational part, which with its own force formula would make the dashpot
-attract on approach: the MFIX sign is used here).
+``F_t = -k_t xi - eta_t v_t``, ``xi <- xi + dt v_t`` (docs/contact-law.md#conventions;
+``v_j - v_i`` for the translational part would, with this force formula, make the dashpot
+attract on approach: the MFIX sign is used here, docs/departures.md#contact-law).
 """
 
 from __future__ import annotations
@@ -78,7 +78,8 @@ def tangential_force(history_code, k_t, eta_t, mu, fn_abs, nx, ny, nz, vtx, vty,
 
     ``xi <- xi + dt v_t`` (with ``history="projected"`` the normal part of the old ``xi`` is removed
     first); ``F_t = -k_t xi - eta_t v_t``; if ``|F_t| > mu |F_n|`` then
-    ``F_t = -mu |F_n| xi/|xi|`` and ``xi = (mu |F_n| / k_t) xi/|xi|`` (SPEC.md section 3).
+    ``F_t = -mu |F_n| xi/|xi|`` and ``xi = (mu |F_n| / k_t) xi/|xi|``
+    (docs/contact-law.md#tangential-force).
     """
     if history_code == HISTORY_PROJECTED:
         xn = xi0 * nx + xi1 * ny + xi2 * nz
