@@ -30,7 +30,7 @@ paper's statement whenever the phases share a and gamma.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -101,6 +101,59 @@ def phi_of_I(I, phic: float, a: float, gamma: float):
     return phic - a * I**gamma
 
 
+@dataclass(frozen=True)
+class FrictionLaw:
+    """Coefficients of the friction law's forms (eqs. 16-21), mu_p the particle friction [-]:
+
+    mu1 = A + B exp(-k mu_p); mu2 = const; I0 = A + B mu_p;
+    phic = A + B exp(-k mu_p); a = const; gamma = A + B mu_p.
+    """
+
+    mu1: tuple[float, float, float]
+    mu2: float
+    I0: tuple[float, float]
+    phic: tuple[float, float, float]
+    a: float
+    gamma: tuple[float, float]
+
+    def __call__(self, mu_p: float) -> RheologyParams:
+        (m1, m2, m3), (i1, i2) = self.mu1, self.I0
+        (p1, p2, p3), (g1, g2) = self.phic, self.gamma
+        return RheologyParams(
+            mu1=m1 + m2 * math.exp(-m3 * mu_p), mu2=self.mu2, I0=i1 + i2 * mu_p,
+            phic=p1 + p2 * math.exp(-p3 * mu_p), a=self.a, gamma=g1 + g2 * mu_p)
+
+
+#: The printed friction law (eqs. 16-21), fitted for 0.09 <= mu_p <= 0.8.
+PAPER_FRICTION_LAW = FrictionLaw(mu1=(0.4674, -0.2199, 6.1427), mu2=1.0806,
+                                 I0=(0.7306, -0.2701), phic=(0.5826, 0.0457, 4.4828),
+                                 a=0.0952, gamma=(0.9249, -0.2098))
+
+
+@dataclass(frozen=True)
+class Laws:
+    """One set of coefficients for every closed-form law: the paper's (``PAPER_LAWS``, the
+    default everywhere) or a calibration's (:mod:`granmix.rheology.calibration_file`).
+
+    ``friction`` or ``size_corrections`` is None when a calibration could not derive that law;
+    a prediction that needs it is then refused rather than silently filled with the paper's.
+    """
+
+    monodisperse: RheologyParams = MONODISPERSE
+    friction: FrictionLaw | None = PAPER_FRICTION_LAW
+    size_corrections: dict[str, tuple[float, float, float]] | None = field(
+        default_factory=lambda: dict(SIZE_CORRECTIONS))
+    reference_friction: float = REFERENCE_FRICTION
+    kim_kamrin_cubic: tuple[float, float, float, float] = KIM_KAMRIN_CUBIC
+    modified_cubic: tuple[float, float, float, float] = MODIFIED_CUBIC
+    scaling_exponent: float = SCALING_EXPONENT
+    source: str = "paper"
+
+
+#: The paper's coefficients of every law (the default of every function here).
+PAPER_LAWS = Laws()
+
+
 def friction_law(mu_p: float) -> RheologyParams:
     """Monodisperse parameters as functions of the particle friction mu_p (eqs. 16-21).
 
@@ -108,25 +161,24 @@ def friction_law(mu_p: float) -> RheologyParams:
     phic = 0.5826 + 0.0457 exp(-4.4828 mu_p); a = 0.0952; gamma = 0.9249 - 0.2098 mu_p.
     Fitted for 0.09 <= mu_p <= 0.8 (the equations as printed; see SPEC.md section 8).
     """
-    return RheologyParams(
-        mu1=0.4674 - 0.2199 * math.exp(-6.1427 * mu_p),
-        mu2=1.0806,
-        I0=0.7306 - 0.2701 * mu_p,
-        phic=0.5826 + 0.0457 * math.exp(-4.4828 * mu_p),
-        a=0.0952,
-        gamma=0.9249 - 0.2098 * mu_p,
-    )
+    return PAPER_FRICTION_LAW(mu_p)
 
 
-def phase_params(mu_p: float, phase_law: PhaseLaw = "auto") -> RheologyParams:
-    """Coefficients X_i of one phase before mixing (see the module docstring for the choice)."""
-    if phase_law == "monodisperse":
-        return MONODISPERSE
-    if phase_law == "friction":
-        return friction_law(mu_p)
-    if phase_law == "auto":
-        return MONODISPERSE if abs(mu_p - REFERENCE_FRICTION) < 1e-12 else friction_law(mu_p)
-    raise InputError("phase_law", phase_law, "'auto', 'friction' or 'monodisperse'")
+def phase_params(mu_p: float, phase_law: PhaseLaw = "auto",
+                 laws: Laws | None = None) -> RheologyParams:
+    """Coefficients X_i of one phase before mixing (see the module docstring for the choice);
+    ``laws``: whose coefficients (default: the paper's)."""
+    laws = PAPER_LAWS if laws is None else laws
+    if phase_law not in ("auto", "friction", "monodisperse"):
+        raise InputError("phase_law", phase_law, "'auto', 'friction' or 'monodisperse'")
+    if phase_law == "monodisperse" or (
+            phase_law == "auto" and abs(mu_p - laws.reference_friction) < 1e-12):
+        return laws.monodisperse
+    if laws.friction is None:
+        raise InputError("coefficients.friction_law", f"not calibrated ({laws.source})",
+                         f"a calibration with a friction law, or phases at the reference "
+                         f"friction mu_p = {laws.reference_friction:g}")
+    return laws.friction(mu_p)
 
 
 def volume_weighted(params: list[RheologyParams], eps) -> RheologyParams:
@@ -138,13 +190,15 @@ def volume_weighted(params: list[RheologyParams], eps) -> RheologyParams:
     })
 
 
-def size_correction(name: str, delta: float, S: float) -> float:
-    """C1 + C2 delta + C3 S delta^2 for parameter ``name`` (Table I, eqs. 28-33) [-]."""
-    c1, c2, c3 = SIZE_CORRECTIONS[name]
+def size_correction(name: str, delta: float, S: float, corrections=None) -> float:
+    """C1 + C2 delta + C3 S delta^2 for parameter ``name`` (Table I, eqs. 28-33) [-]
+    (``corrections``: a calibration's table; default the paper's)."""
+    c1, c2, c3 = (SIZE_CORRECTIONS if corrections is None else corrections)[name]
     return c1 + c2 * delta + c3 * S * delta**2
 
 
-def size_corrected(base: RheologyParams, delta: float, S: float) -> RheologyParams:
+def size_corrected(base: RheologyParams, delta: float, S: float,
+                   laws: Laws | None = None) -> RheologyParams:
     """Add the size-mixture corrections to volume-weighted parameters (eqs. 28-33).
 
     The corrections apply to polydisperse mixtures only: for delta = 0 (monodisperse, density
@@ -153,22 +207,28 @@ def size_corrected(base: RheologyParams, delta: float, S: float) -> RheologyPara
     """
     if delta == 0.0:
         return base
+    laws = PAPER_LAWS if laws is None else laws
+    if laws.size_corrections is None:
+        raise InputError("coefficients.size_corrections", f"not calibrated ({laws.source})",
+                         "a calibration with size corrections, or a mixture of one size")
     return RheologyParams(**{
-        k: getattr(base, k) + size_correction(k, delta, S) for k in PARAM_NAMES
+        k: getattr(base, k) + size_correction(k, delta, S, laws.size_corrections)
+        for k in PARAM_NAMES
     })
 
 
 def mixture_params(mixture: Mixture, *, phase_law: PhaseLaw = "auto",
-                   psd_weighting: PSDWeighting = "number") -> RheologyParams:
+                   psd_weighting: PSDWeighting = "number",
+                   laws: Laws | None = None) -> RheologyParams:
     """The six parameters of any mixture: per-phase X_i, volume weighted, size corrected.
 
     Density enters only through rho_s in the inertial number (paper sec. III.B), so it does not
     appear here.
     """
-    per_phase = [phase_params(p.friction, phase_law) for p in mixture.phases]
+    per_phase = [phase_params(p.friction, phase_law, laws) for p in mixture.phases]
     base = volume_weighted(per_phase, mixture.volume_fractions)
     return size_corrected(base, mixture.polydispersity(psd_weighting),
-                          mixture.skewness(psd_weighting))
+                          mixture.skewness(psd_weighting), laws)
 
 
 @dataclass(frozen=True)
@@ -192,8 +252,8 @@ class Prediction:
 
 
 def predict(mixture: Mixture, I, *, phase_law: PhaseLaw = "auto",
-            psd_weighting: PSDWeighting = "number") -> Prediction:
-    """mu(I) and phi(I) of a mixture by the paper's closed-form laws.
+            psd_weighting: PSDWeighting = "number", laws: Laws | None = None) -> Prediction:
+    """mu(I) and phi(I) of a mixture by the closed-form laws (the paper's, or ``laws``).
 
     Parameters
     ----------
@@ -205,7 +265,8 @@ def predict(mixture: Mixture, I, *, phase_law: PhaseLaw = "auto",
     bad = ~(np.isfinite(I) & (I > 0))
     if np.any(bad):
         raise InputError("I", float(I[bad][0]), "finite numbers > 0")
-    params = mixture_params(mixture, phase_law=phase_law, psd_weighting=psd_weighting)
+    params = mixture_params(mixture, phase_law=phase_law, psd_weighting=psd_weighting,
+                            laws=laws)
     check_params(params, mixture.summary(psd_weighting))
     return Prediction(mixture.summary(psd_weighting), params, I, params.mu(I), params.phi(I))
 

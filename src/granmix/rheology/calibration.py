@@ -1,0 +1,188 @@
+"""Re-derive the paper's closed-form laws from the runs of any campaign (docs/calibration.md).
+
+:func:`calibrate` reads a campaign table (:mod:`granmix.rheology.calibration_table`) and
+returns a :class:`Calibration`: for each law its coefficients with 95 % intervals, the residuals
+of its fit per sweep, a test statistic for the laws that have no coefficients (density collapse,
+friction mixing rule), and, for a law the campaign cannot calibrate, which sweeps are missing:
+
+1. ``monodisperse``: mu1, mu2, I0, phic, a, gamma (eqs. 10-15);
+2. ``density_collapse``: chi2 / p-value of the density sets against the monodisperse curves;
+3. ``friction_law``: the forms of eqs. 16-21 over the monodisperse friction sweeps;
+4. ``friction_mixing``: the volume-weighted rule (eqs. 22-27) tested on friction mixtures;
+5. ``size_corrections``: Table 1's C1-C3 and D1-D3 over the size mixtures (eqs. 28-33);
+6. ``scaling``: the cubics of the Kim-Kamrin (eq. 34) and modified (eq. 35) scalings with
+   p = 1/6, fitted on the monodisperse and density sets at the reference friction (the paper's
+   choice: "fitted exclusively for the monodisperse data"); how well each cubic predicts mu for
+   every family is reported beside it.
+
+:meth:`Calibration.laws` turns the result into :class:`granmix.rheology.model.Laws` for
+``predict``; :mod:`granmix.rheology.calibration_file` writes and reads it as TOML.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from granmix.rheology.calibration_laws import (
+    MU_FORMS,
+    PHI_FORMS,
+    LawResult,
+    _close,
+    columns,
+    density_collapse,
+    friction_law,
+    friction_mixing,
+    monodisperse_law,
+    points,
+    size_corrections,
+)
+from granmix.rheology.calibration_table import SweepInfo, classify, reference_values
+from granmix.rheology.model import (
+    PARAM_NAMES,
+    FrictionLaw,
+    Laws,
+    RheologyParams,
+)
+from granmix.rheology.scaling_fits import (
+    CUBIC_NAMES,
+    SCALING_LAWS,
+    fit_scaling,
+    mu_prediction_stats,
+)
+
+LAW_ORDER = ("monodisperse", "density_collapse", "friction_law", "friction_mixing",
+             "size_corrections", "scaling")
+SCALING_P = 1.0 / 6.0  # the paper's exponent; the cubics are fitted with p fixed to it
+
+
+def scaling_law(cols, sweeps: list[SweepInfo], mu_ref) -> LawResult:
+    """The two cubics (eqs. 34, 35) on the monodisperse and density sets at the reference
+    friction, with the mu prediction statistics of each cubic for every family."""
+    eq = "eqs. 34-35 (ln(mu Theta^p [/ phi^2]) = cubic in ln I, p = 1/6)"
+    sel = [s for s in sweeps if mu_ref is not None and s.family in (
+        "monodisperse", "density_mixture") and _close(s.friction, mu_ref)]
+    pts = points(cols, sel) if sel else None
+    if not sel or pts.Theta is None or pts.I.size <= len(CUBIC_NAMES):
+        return LawResult("scaling", eq, "missing", tuple(s.label for s in sel),
+                         missing="a Theta column (finite, > 0) on > 4 runs of monodisperse or "
+                                 "density sets at the reference friction")
+    fits = {}
+    for law in SCALING_LAWS:
+        fits[law] = fit_scaling(pts.I, pts.mu, pts.Theta, pts.phi, law=law, p=SCALING_P,
+                                mu_err=pts.err["mu"], Theta_err=pts.err["Theta"],
+                                phi_err=pts.err["phi"], I_err=pts.err["I"])
+    tests = {}
+    for family in dict.fromkeys(s.family for s in sweeps):
+        group = [s for s in sweeps if s.family == family]
+        p = points(cols, group)
+        if p.Theta is None:
+            continue
+        tests[family] = {law: mu_prediction_stats(
+            p.I, p.mu, p.Theta, p.phi, law=law, p=SCALING_P,
+            coeffs=tuple(fits[law].params[k] for k in CUBIC_NAMES)) for law in SCALING_LAWS}
+    # Coefficient names carry the law: c3..c0 of both cubics side by side in one table.
+    for law, fit in fits.items():
+        fits[law] = _renamed(fit, law)
+    return LawResult("scaling", eq, "calibrated", tuple(s.label for s in sel), fits=fits,
+                     tests={"mu_prediction": tests})
+
+
+def _renamed(fit, law: str):
+    from dataclasses import replace
+
+    names = tuple(f"{law}_{k}" for k in fit.names)
+    ren = dict(zip(fit.names, names, strict=True))
+    return replace(fit, names=names, params={ren[k]: v for k, v in fit.params.items()},
+                   ci95={ren[k]: v for k, v in fit.ci95.items()},
+                   stderr={ren[k]: v for k, v in fit.stderr.items()})
+
+
+@dataclass
+class Calibration:
+    """Every law of one campaign (module docstring)."""
+
+    reference_friction: float | None
+    reference_density: float | None
+    sweeps: list[SweepInfo]
+    n_runs: int
+    laws_: dict[str, LawResult] = field(default_factory=dict)
+
+    def __getitem__(self, law: str) -> LawResult:
+        return self.laws_[law]
+
+    def coefficients(self) -> dict[str, dict]:
+        """Every calibrated coefficient, {law: {name: {"value", "ci95", "stderr"}}}."""
+        return {k: r.coefficients() for k, r in self.laws_.items() if r.calibrated}
+
+    def missing(self) -> dict[str, str]:
+        """{law: what the campaign lacks} for the laws that are not calibrated or tested."""
+        return {k: r.missing for k, r in self.laws_.items()
+                if r.status not in ("calibrated", "tested")}
+
+    def laws(self, source: str = "calibration") -> Laws:
+        """The calibrated laws for ``predict``; None where a law is missing (refused there)."""
+        mono = self.laws_["monodisperse"]
+        if not mono.calibrated:
+            from granmix.core.errors import InputError
+
+            raise InputError("calibration", "no monodisperse law",
+                             "a campaign with monodisperse sweeps")
+        c = {**mono.fits["mu"].params, **mono.fits["phi"].params}
+        fl = self.laws_["friction_law"]
+        friction = None
+        if fl.calibrated:
+            m = {**fl.fits["mu"].params, **fl.fits["phi"].params}
+            friction = FrictionLaw(
+                mu1=tuple(m[k] for k in MU_FORMS[:3]), mu2=m["mu2"],
+                I0=tuple(m[k] for k in MU_FORMS[4:]), phic=tuple(m[k] for k in PHI_FORMS[:3]),
+                a=m["a"], gamma=tuple(m[k] for k in PHI_FORMS[4:]))
+        sc = self.laws_["size_corrections"]
+        corrections = None
+        if sc.calibrated:
+            v = {**sc.fits["mu"].params, **sc.fits["phi"].params}
+            corrections = {k: tuple(v[f"{k}_{'C' if k in ('mu1', 'mu2', 'I0') else 'D'}{i}"]
+                                    for i in (1, 2, 3)) for k in PARAM_NAMES}
+        sl = self.laws_["scaling"]
+        cubics = {}
+        if sl.calibrated:
+            for law in SCALING_LAWS:
+                cubics[f"{law}_cubic"] = tuple(sl.fits[law].params[f"{law}_{k}"]
+                                               for k in CUBIC_NAMES)
+        else:
+            cubics = {"kim_kamrin_cubic": None, "modified_cubic": None}
+        return Laws(monodisperse=RheologyParams(**{k: c[k] for k in PARAM_NAMES}),
+                    friction=friction, size_corrections=corrections,
+                    reference_friction=float(self.reference_friction),
+                    scaling_exponent=SCALING_P, source=source, **cubics)
+
+
+def calibrate(table) -> Calibration:
+    """Every law of the paper from one campaign table (module docstring)."""
+    sweeps = classify(table)
+    cols = columns(table)
+    mu_ref, rho_ref = reference_values(sweeps)
+    mono = monodisperse_law(cols, sweeps, mu_ref, rho_ref)
+    fl = friction_law(cols, sweeps, rho_ref)
+    laws = {
+        "monodisperse": mono,
+        "density_collapse": density_collapse(cols, sweeps, mono, mu_ref, rho_ref),
+        "friction_law": fl,
+        "friction_mixing": friction_mixing(cols, sweeps, fl),
+        "size_corrections": size_corrections(cols, sweeps, mono, mu_ref),
+        "scaling": scaling_law(cols, sweeps, mu_ref),
+    }
+    return Calibration(mu_ref, rho_ref, sweeps, int(len(table)), laws)
+
+
+def unused_sweeps(cal: Calibration) -> list[str]:
+    """Labels of sweeps no law used (e.g. family ``other``)."""
+    used = set()
+    for r in cal.laws_.values():
+        used.update(r.sweeps)
+    return [s.label for s in cal.sweeps if s.label not in used]
+
+
+def finite(x) -> bool:
+    return x is not None and bool(np.isfinite(x))

@@ -1,0 +1,408 @@
+"""Each law of the paper re-derived from the sweeps of a campaign (docs/calibration.md).
+
+One function per law; each takes the campaign's columns (:func:`columns`), its sweeps
+(:mod:`calibration_table`) and what the earlier laws gave, and returns a :class:`LawResult`:
+``calibrated`` (coefficients with 95 % intervals), ``tested`` (a test statistic, no
+coefficients), or ``missing`` (which sweeps the law needs and the campaign lacks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from granmix.rheology.calibration_fits import (
+    agreement,
+    effective_sigma,
+    joint_fit,
+    with_added_covariance,
+)
+from granmix.rheology.calibration_table import SweepInfo
+from granmix.rheology.fits import (
+    FitError,
+    FitResult,
+    fit_mu_of_I,
+    fit_phi_of_I,
+    mu_start,
+    phi_start,
+)
+from granmix.rheology.model import PARAM_NAMES, mu_of_I, phi_of_I
+
+MU_FORMS = ("mu1_A", "mu1_B", "mu1_k", "mu2", "I0_A", "I0_B")
+PHI_FORMS = ("phic_A", "phic_B", "phic_k", "a", "gamma_A", "gamma_B")
+SIZE_TERMS = {"mu1": "C", "mu2": "C", "I0": "C", "phic": "D", "a": "D", "gamma": "D"}
+_K_GRID = np.geomspace(0.05, 50.0, 241)  # decay rates k of the exp forms tried as starts [-]
+_CLOSE = 1e-9
+
+
+@dataclass
+class LawResult:
+    """One law of a calibration (see the module docstring for ``status``)."""
+
+    law: str
+    equations: str
+    status: str
+    sweeps: tuple[str, ...] = ()
+    missing: str = ""
+    fits: dict[str, FitResult] = field(default_factory=dict)
+    tests: dict = field(default_factory=dict)
+    per_sweep: dict = field(default_factory=dict)
+
+    @property
+    def calibrated(self) -> bool:
+        return self.status == "calibrated"
+
+    def coefficients(self) -> dict[str, dict]:
+        """{name: {"value", "ci95": [lo, hi], "stderr"}} over every fit of the law."""
+        out = {}
+        for fit in self.fits.values():
+            for k in fit.names:
+                out[k] = {"value": fit.params[k], "ci95": list(fit.ci95[k]),
+                          "stderr": fit.stderr[k]}
+        return out
+
+
+@dataclass
+class Points:
+    """The points of some sweeps, with their errors (None when a column is unusable)."""
+
+    I: np.ndarray
+    mu: np.ndarray
+    phi: np.ndarray
+    Theta: np.ndarray | None
+    err: dict[str, np.ndarray | None]
+    sweep_index: np.ndarray  # which of the given sweeps each point belongs to
+
+    def sigma(self, name: str, model=None, theta0=None):
+        """Errors of ``name`` with the effective variance of the I errors (model's slope)."""
+        if model is None or self.err["I"] is None:
+            return self.err[name]
+        return effective_sigma(model, theta0, self.I, self.err[name], self.err["I"])
+
+
+def columns(table) -> dict[str, np.ndarray]:
+    """The numeric columns a calibration reads, as arrays (indexing a DataFrame per law and
+    sweep costs more than the fits)."""
+    names = [f"{k}{e}" for k in ("I", "mu", "phi", "Theta") for e in ("", "_stderr")]
+    return {k: table[k].to_numpy(dtype=float) for k in names if k in table.columns}
+
+
+def points(cols: dict[str, np.ndarray], sweeps: list[SweepInfo]) -> Points:
+    """The points of ``sweeps`` from the arrays of :func:`columns`."""
+    rows = np.concatenate([s.rows for s in sweeps])
+    index = np.concatenate([np.full(s.rows.size, k) for k, s in enumerate(sweeps)])
+
+    def col(name):
+        return cols[name][rows] if name in cols else None
+
+    def err(name):
+        e = col(f"{name}_stderr")
+        return e if e is not None and np.all(np.isfinite(e) & (e > 0)) else None
+
+    Theta = col("Theta")
+    if Theta is not None and not np.all(np.isfinite(Theta) & (Theta > 0)):
+        Theta = None
+    return Points(col("I"), col("mu"), col("phi"), Theta,
+                  {k: err(k) for k in ("I", "mu", "phi", "Theta")}, index)
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= _CLOSE * max(1.0, abs(b))
+
+
+def _starts(pts: Points) -> dict[str, float]:
+    """Starting mu1, mu2, I0, phic, a, gamma of some points: the variable-projection starts of
+    :mod:`granmix.rheology.fits` (linear solves on a grid: cheap, from the data only)."""
+    return {**dict(zip(("mu1", "mu2", "I0"), mu_start(pts.I, pts.mu, pts.err["mu"]),
+                       strict=True)),
+            **dict(zip(("phic", "a", "gamma"), phi_start(pts.I, pts.phi, pts.err["phi"]),
+                       strict=True))}
+
+
+def _pooled_fits(pts: Points) -> tuple[FitResult, FitResult]:
+    I_err = pts.err["I"]
+    mu = fit_mu_of_I(pts.I, pts.mu, pts.err["mu"], I_err if pts.err["mu"] is not None else None)
+    phi = fit_phi_of_I(pts.I, pts.phi, pts.err["phi"],
+                       I_err if pts.err["phi"] is not None else None)
+    return mu, phi
+
+
+def _rms_by_sweep(pts: Points, sweeps, y_name: str, fitted: np.ndarray) -> dict:
+    y = getattr(pts, y_name)
+    out = {}
+    for k, s in enumerate(sweeps):
+        m = pts.sweep_index == k
+        r = y[m] - fitted[m]
+        entry = {"n": int(m.sum()), "rms": float(np.sqrt(np.mean(r**2))),
+                 "mean": float(np.mean(r))}
+        if pts.err[y_name] is not None:
+            entry["chi2_dof"] = float(np.mean((r / pts.err[y_name][m]) ** 2))
+        out[s.label] = entry
+    return out
+
+
+# ------------------------------------------------------------------ eqs. 10-15
+def monodisperse_law(cols, sweeps, mu_ref, rho_ref) -> LawResult:
+    """mu1, mu2, I0, phic, a, gamma of the monodisperse sweeps at the reference friction and
+    density, every diameter pooled (the paper fitted 5 mm and checked the sizes against it)."""
+    eq = "eqs. 10-15 (mu(I), phi(I) of monodisperse grains)"
+    sel = [s for s in sweeps if s.family == "monodisperse" and mu_ref is not None
+           and _close(s.friction, mu_ref) and _close(s.density, rho_ref)]
+    if not sel:
+        return LawResult("monodisperse", eq, "missing",
+                         missing="monodisperse sweeps (one diameter, density and friction)")
+    pts = points(cols, sel)
+    try:
+        mu, phi = _pooled_fits(pts)
+    except (FitError, ValueError) as exc:
+        return LawResult("monodisperse", eq, "failed", tuple(s.label for s in sel),
+                         missing=str(exc))
+    per = {"mu": _rms_by_sweep(pts, sel, "mu", pts.mu - mu.residuals),
+           "phi": _rms_by_sweep(pts, sel, "phi", pts.phi - phi.residuals)}
+    return LawResult("monodisperse", eq, "calibrated", tuple(s.label for s in sel),
+                     fits={"mu": mu, "phi": phi}, per_sweep=per)
+
+
+# ------------------------------------------------------------------ density collapse
+def density_collapse(cols, sweeps, mono: LawResult, mu_ref, rho_ref) -> LawResult:
+    """Do the density sets (monodisperse at other densities, density mixtures) fall on the
+    monodisperse curves with I built on rho_s? chi2 test of each set and of all of them."""
+    eq = "paper sec. III.A.2 (density sets on the monodisperse mu(I), phi(I))"
+    sel = [s for s in sweeps if mu_ref is not None and (
+        (s.family == "monodisperse" and _close(s.friction, mu_ref)
+         and not _close(s.density, rho_ref))
+        or (s.family == "density_mixture" and _close(s.friction, mu_ref)))]
+    if not sel or not mono.calibrated:
+        what = [] if sel else ["monodisperse sweeps at another density or density mixtures"]
+        if not mono.calibrated:
+            what.append("the monodisperse law")
+        return LawResult("density_collapse", eq, "missing", missing=" and ".join(what))
+    tests = {}
+    for name, curve in (("mu", mu_of_I), ("phi", phi_of_I)):
+        fit = mono.fits[name]
+        theta = np.array([fit.params[k] for k in fit.names])
+        scale = fit.covariance_scale if fit.weighted else 1.0
+        groups = {"all": sel, **{s.label: [s] for s in sel}}
+        out = {}
+        for key, group in groups.items():
+            pts = points(cols, group)
+            sigma = pts.sigma(name, lambda th, I, c=curve: c(I, *th), theta)
+            res = agreement(getattr(pts, name), sigma,
+                            lambda th, I=pts.I, c=curve: c(I, *th), theta, fit.covariance,
+                            error_scale=scale)
+            out[key] = res
+        tests[name] = out
+    if tests["mu"]["all"] is None:
+        return LawResult("density_collapse", eq, "missing", tuple(s.label for s in sel),
+                         missing="standard errors of mu and phi (the test needs them)")
+    return LawResult("density_collapse", eq, "tested", tuple(s.label for s in sel),
+                     tests=tests)
+
+
+# ------------------------------------------------------------------ eqs. 16-21
+def _exp_form(x, v, w):
+    """Weighted A + B exp(-k x) through (x, v): best of a linear solve on a grid of k."""
+    g = np.exp(-_K_GRID[:, None] * x[None, :])  # (k, levels)
+    w2 = w**2
+    Sw, Sv = w2.sum(), (w2 * v).sum()
+    Sg, Sgg, Sgv = (g * w2).sum(1), (g**2 * w2).sum(1), (g * w2 * v).sum(1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        B = (Sw * Sgv - Sg * Sv) / (Sw * Sgg - Sg**2)
+        A = (Sv - B * Sg) / Sw
+        chi2 = (w2 * (v - A[:, None] - B[:, None] * g) ** 2).sum(1)
+    j = int(np.nanargmin(np.where(np.isfinite(chi2), chi2, np.nan)))
+    return float(A[j]), float(B[j]), float(_K_GRID[j])
+
+
+def _line(x, v, w):
+    A = np.column_stack([np.ones_like(x), x]) * w[:, None]
+    coef, *_ = np.linalg.lstsq(A, v * w, rcond=None)
+    return coef[0], coef[1]
+
+
+def _friction_mu_model(E, M):
+    """mu(I) of points whose phases have volume fractions E and frictions M (both (n, k)):
+    each parameter the volume average of the forms (eqs. 16-18 mixed by eqs. 22-24)."""
+    mean_M = np.sum(E * M, axis=1)
+
+    def model(th, I):
+        m1, m2, m3, mu2, i1, i2 = th
+        return mu_of_I(I, m1 + m2 * np.sum(E * np.exp(-m3 * M), axis=1), mu2, i1 + i2 * mean_M)
+    return model
+
+
+def _friction_phi_model(E, M):
+    """phi(I) likewise (eqs. 19-21 mixed by eqs. 25-27)."""
+    mean_M = np.sum(E * M, axis=1)
+
+    def model(th, I):
+        p1, p2, p3, a, g1, g2 = th
+        return phi_of_I(I, p1 + p2 * np.sum(E * np.exp(-p3 * M), axis=1), a,
+                        g1 + g2 * mean_M)
+    return model
+
+
+def _phase_matrices(sweeps, pts: Points) -> tuple[np.ndarray, np.ndarray]:
+    """(E, M): each point's phase volume fractions and frictions, padded with zero fractions."""
+    k = max(len(s.fractions) for s in sweeps)
+    E = np.zeros((len(sweeps), k))
+    M = np.zeros((len(sweeps), k))
+    for j, s in enumerate(sweeps):
+        E[j, :len(s.fractions)] = s.fractions
+        M[j, :len(s.fractions)] = s.phase_frictions
+    return E[pts.sweep_index], M[pts.sweep_index]
+
+
+def friction_forms(theta_mu, theta_phi, mu_p: float) -> dict[str, float]:
+    """The six parameters at particle friction mu_p from the forms' coefficients."""
+    mp = np.array([mu_p])
+    m1, m2, m3, mu2, i1, i2 = theta_mu
+    p1, p2, p3, a, g1, g2 = theta_phi
+    return {"mu1": float(m1 + m2 * np.exp(-m3 * mp)[0]), "mu2": float(mu2),
+            "I0": float(i1 + i2 * mu_p), "phic": float(p1 + p2 * np.exp(-p3 * mp)[0]),
+            "a": float(a), "gamma": float(g1 + g2 * mu_p)}
+
+
+def friction_law(cols, sweeps, rho_ref) -> LawResult:
+    """The forms of eqs. 16-21 fitted jointly to every monodisperse sweep at the reference
+    density (starts: each friction level's variable-projection start, then the forms through
+    the levels)."""
+    eq = "eqs. 16-21 (mu1, phic: A + B exp(-k mu_p); I0, gamma: A + B mu_p; mu2, a: constants)"
+    sel = [s for s in sweeps if s.family == "monodisperse" and rho_ref is not None
+           and _close(s.density, rho_ref)]
+    levels = sorted({round(s.friction, 9) for s in sel})
+    if len(levels) < 3:
+        return LawResult("friction_law", eq, "missing", tuple(s.label for s in sel),
+                         missing=f"monodisperse sweeps at >= 3 particle frictions (have "
+                                 f"{len(levels)}: {', '.join(f'{m:g}' for m in levels)})")
+    starts = {m: _starts(points(cols, [s for s in sel if _close(s.friction, m)]))
+              for m in levels}
+    x = np.array(levels)
+    ones = np.ones_like(x)
+
+    def vals(name):
+        return np.array([starts[m][name] for m in levels])
+
+    start_mu = [*_exp_form(x, vals("mu1"), ones), float(np.mean(vals("mu2"))),
+                *_line(x, vals("I0"), ones)]
+    start_phi = [*_exp_form(x, vals("phic"), ones), float(np.mean(vals("a"))),
+                 *_line(x, vals("gamma"), ones)]
+
+    pts = points(cols, sel)
+    E, M = _phase_matrices(sel, pts)
+    fits = {}
+    try:
+        for name, model, start, names in (
+                ("mu", _friction_mu_model(E, M), start_mu, MU_FORMS),
+                ("phi", _friction_phi_model(E, M), start_phi, PHI_FORMS)):
+            sigma = pts.sigma(name, model, start)
+            fits[name] = joint_fit(f"friction law {name}(I, mu_p)", names, model, pts.I,
+                                   getattr(pts, name), sigma, start)
+    except FitError as exc:
+        return LawResult("friction_law", eq, "failed", tuple(s.label for s in sel),
+                         missing=str(exc))
+    per = {name: _rms_by_sweep(pts, sel, name, getattr(pts, name) - fits[name].residuals)
+           for name in ("mu", "phi")}
+    return LawResult("friction_law", eq, "calibrated", tuple(s.label for s in sel), fits=fits,
+                     per_sweep=per)
+
+
+# ------------------------------------------------------------------ eqs. 22-27
+def friction_mixing(cols, sweeps, friction: LawResult) -> LawResult:
+    """The friction mixtures against the volume-weighted friction law of their phases: a
+    chi2 test per sweep and pooled, and each sweep's parameters by the rule."""
+    eq = "eqs. 22-27 (X_mix = sum_i eps_i X(mu_p,i))"
+    sel = [s for s in sweeps if s.family == "friction_mixture"]
+    if not sel or not friction.calibrated:
+        what = [] if sel else ["friction mixtures (one diameter, several frictions)"]
+        if not friction.calibrated:
+            what.append("the friction law")
+        return LawResult("friction_mixing", eq, "missing", missing=" and ".join(what))
+
+    tests = {}
+    for name, make in (("mu", _friction_mu_model), ("phi", _friction_phi_model)):
+        fit = friction.fits[name]
+        theta = np.array([fit.params[k] for k in fit.names])
+        scale = fit.covariance_scale if fit.weighted else 1.0
+        out = {}
+        for key, group in {"all": sel, **{s.label: [s] for s in sel}}.items():
+            pts = points(cols, group)
+            model = make(*_phase_matrices(group, pts))
+            out[key] = agreement(getattr(pts, name), pts.sigma(name, model, theta),
+                                 lambda th, m=model, I=pts.I: m(th, I), theta,
+                                 fit.covariance, error_scale=scale)
+        tests[name] = out
+    mu_fit, phi_fit = friction.fits["mu"], friction.fits["phi"]
+    th_mu = [mu_fit.params[k] for k in MU_FORMS]
+    th_phi = [phi_fit.params[k] for k in PHI_FORMS]
+    per = {}
+    for s in sel:
+        rule_params = {k: 0.0 for k in PARAM_NAMES}
+        for eps, m in zip(s.fractions, s.phase_frictions, strict=True):
+            for k, v in friction_forms(th_mu, th_phi, m).items():
+                rule_params[k] += eps * v
+        per[s.label] = {"rule": rule_params}
+    status = "tested" if tests["mu"]["all"] is not None else "missing"
+    return LawResult("friction_mixing", eq, status, tuple(s.label for s in sel), tests=tests,
+                     per_sweep=per,
+                     missing="" if status == "tested" else "standard errors of mu and phi")
+
+
+# ------------------------------------------------------------------ eqs. 28-33, Table 1
+def _size_model(base, keys, delta, S, curve):
+    b = np.array([base[k] for k in keys])
+
+    def model(th, I):
+        c = np.asarray(th).reshape(3, 3)  # rows: parameter; columns: C1, C2, C3
+        p = b[:, None] + c[:, :1] + c[:, 1:2] * delta[None, :] + c[:, 2:] * (S * delta**2)
+        return curve(I, p[0], p[1], p[2])
+    return model
+
+
+def size_corrections(cols, sweeps, mono: LawResult, mu_ref) -> LawResult:
+    """Table 1's C1 + C2 delta + C3 S delta^2 (and D1-D3) on top of the monodisperse
+    parameters, fitted jointly to every size mixture at the reference friction. C1 and D1 carry
+    the monodisperse parameters' own covariance too (they are measured relative to them)."""
+    eq = "eqs. 28-33, Table 1 (X_mix = X_mono + C1 + C2 delta + C3 S delta^2)"
+    sel = [s for s in sweeps if s.family == "size_mixture" and mu_ref is not None
+           and _close(s.friction, mu_ref)]
+    design = np.array([[1.0, s.delta, s.S * s.delta**2] for s in sel]).reshape(-1, 3)
+    what = []
+    if len(sel) < 4 or np.linalg.matrix_rank(design) < 3:
+        what.append(f"size mixtures at the reference friction spanning delta and S delta^2 "
+                    f"independently, >= 4 of them (have {len(sel)})")
+    if not mono.calibrated:
+        what.append("the monodisperse law")
+    if what:
+        return LawResult("size_corrections", eq, "missing", tuple(s.label for s in sel),
+                         missing=" and ".join(what))
+    base = {**mono.fits["mu"].params, **mono.fits["phi"].params}
+    free = [_starts(points(cols, [s])) for s in sel]  # per-sweep starting parameters
+    pts = points(cols, sel)
+    delta = np.array([s.delta for s in sel])[pts.sweep_index]
+    S = np.array([s.S for s in sel])[pts.sweep_index]
+    fits, per = {}, {}
+    for name, keys, curve in (("mu", ("mu1", "mu2", "I0"), mu_of_I),
+                              ("phi", ("phic", "a", "gamma"), phi_of_I)):
+        start = []
+        for k in keys:  # start: each sweep's excess over the base, linear in the design
+            r = np.array([f[k] - base[k] for f in free])
+            coef, *_ = np.linalg.lstsq(design, r, rcond=None)
+            start += list(coef)
+        names = [f"{k}_{SIZE_TERMS[k]}{i}" for k in keys for i in (1, 2, 3)]
+        model = _size_model(base, keys, delta, S, curve)
+        try:
+            fit = joint_fit(f"size corrections {name}(I, delta, S)", names, model, pts.I,
+                            getattr(pts, name), pts.sigma(name, model, start), start)
+        except FitError as exc:
+            return LawResult("size_corrections", eq, "failed", tuple(s.label for s in sel),
+                             missing=str(exc))
+        extra = np.zeros((9, 9))
+        c_base = mono.fits[name].covariance
+        idx = [0, 3, 6]  # the C1 / D1 of each parameter
+        extra[np.ix_(idx, idx)] = c_base
+        fits[name] = with_added_covariance(fit, extra)
+        per[name] = _rms_by_sweep(pts, sel, name, getattr(pts, name) - fit.residuals)
+    return LawResult("size_corrections", eq, "calibrated", tuple(s.label for s in sel),
+                     fits=fits, per_sweep=per)
