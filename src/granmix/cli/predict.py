@@ -80,6 +80,9 @@ def predict(
     psd_weighting: str = typer.Option("number", help="Weighting of delta and S: number or "
                                                      "volume."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    coefficients: Path = typer.Option(None, "--coefficients", "-c",
+                                      help="A calibration file (granmix calibrate) instead of "
+                                           "the paper's coefficients."),
 ):
     """Predict mu(I) and phi(I) of a mixture with the paper's closed-form laws."""
     if bool(phase) == (mixture is not None):
@@ -92,11 +95,26 @@ def predict(
         phases, fractions = [p for p, _ in parsed], [f for _, f in parsed]
         mix = (Mixture.normalised(phases, fractions) if normalise
                else Mixture(tuple(phases), tuple(fractions)))
-    result = model_predict(mix, I, phase_law=phase_law, psd_weighting=psd_weighting)
+    laws = _calibrated_laws(coefficients)
+    result = model_predict(mix, I, phase_law=phase_law, psd_weighting=psd_weighting, laws=laws)
     if as_json:
-        typer.echo(json.dumps(result.as_dict()))
+        out = result.as_dict()
+        if laws is not None:
+            out["coefficients"] = str(coefficients)
+        typer.echo(json.dumps(out))
         return
+    if laws is not None:
+        typer.echo(f"coefficients: {coefficients} (calibration, not the paper's)")
     _print_table(result)
+
+
+def _calibrated_laws(path: Path | None):
+    """The laws of a calibration file, or None for the paper's (the default)."""
+    if path is None:
+        return None
+    from granmix.rheology.calibration_file import load_laws
+
+    return load_laws(path)
 
 
 def _print_table(result) -> None:

@@ -1,0 +1,75 @@
+"""``granmix calibrate``: the paper's closed-form laws re-derived from a campaign."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from granmix.cli.app import app
+from granmix.core.errors import InputError
+
+CAMPAIGN_TABLES = ("campaign.parquet", "campaign.csv")
+
+
+def read_campaign_table(source: Path):
+    """The campaign table of a ``granmix campaign`` folder, or a .parquet / .csv file."""
+    import pandas as pd
+
+    source = Path(source)
+    candidates = [source] if source.is_file() else [source / n for n in CAMPAIGN_TABLES]
+    for path in candidates:
+        if path.is_file():
+            return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    raise InputError("DIR", str(source), "a campaign folder with campaign.parquet or "
+                     "campaign.csv (granmix campaign), or such a file")
+
+
+def _fmt(x) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:.5g}"
+
+
+def print_calibration(cal, console: Console) -> None:
+    console.print(f"reference grains: mu_p = {cal.reference_friction}, "
+                  f"rho = {cal.reference_density} kg/m^3; {cal.n_runs} runs in "
+                  f"{len(cal.sweeps)} sweeps")
+    for name, law in cal.laws_.items():
+        console.print(f"[bold]{name}[/] ({law.equations}): {law.status}")
+        if law.missing:
+            console.print(f"  missing: {law.missing}")
+        for k, entry in law.coefficients().items():
+            lo, hi = entry["ci95"]
+            console.print(f"  {k:16s} = {_fmt(entry['value']):>11s}  "
+                          f"95 % [{_fmt(lo)}, {_fmt(hi)}]")
+        for y, groups in law.tests.items():
+            if y == "mu_prediction":
+                continue
+            res = groups.get("all")
+            if res:
+                console.print(f"  {y}: chi2/n = {res['chi2_dof']:.3g} over {res['n']} runs, "
+                              f"p = {res['p_value']:.3g}")
+
+
+@app.command()
+def calibrate(
+    campaign_dir: Path = typer.Argument(..., help="A campaign folder (campaign.parquet), or a "
+                                                  "campaign table file."),
+    out: Path = typer.Option(None, "--out", "-o",
+                             help="Calibration file (default: DIR/coefficients.toml)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q"),
+):
+    """Re-derive the paper's laws (eqs. 10-35, Table 1) from a campaign, with 95 % intervals."""
+    from granmix.rheology.calibration import calibrate as run_calibration
+    from granmix.rheology.calibration_file import write_calibration
+
+    table = read_campaign_table(campaign_dir)
+    cal = run_calibration(table)
+    if out is None:
+        out = (campaign_dir if campaign_dir.is_dir() else campaign_dir.parent) \
+            / "coefficients.toml"
+    write_calibration(cal, out, campaign=str(campaign_dir))
+    if not quiet:
+        print_calibration(cal, Console(highlight=False, soft_wrap=True))
+    typer.echo(f"calibration written to {out}")
