@@ -39,7 +39,9 @@ def _root(
 
 def _register():
     # Sub-command modules register themselves on ``app`` when imported.
-    from granmix.cli import analysis, bench, calibrate, predict, run, sweep  # noqa: F401
+    import granmix.cli.calibrate  # noqa: F401
+    import granmix.cli.campaign  # noqa: F401
+    from granmix.cli import analysis, bench, predict, run, sweep  # noqa: F401
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from granmix.rheology.calibration_laws import (
     MU_FORMS,
@@ -38,7 +39,12 @@ from granmix.rheology.calibration_laws import (
     points,
     size_corrections,
 )
-from granmix.rheology.calibration_table import SweepInfo, classify, reference_values
+from granmix.rheology.calibration_table import (
+    SweepInfo,
+    check_table,
+    classify,
+    reference_values,
+)
 from granmix.rheology.model import (
     PARAM_NAMES,
     FrictionLaw,
@@ -108,6 +114,8 @@ class Calibration:
     sweeps: list[SweepInfo]
     n_runs: int
     laws_: dict[str, LawResult] = field(default_factory=dict)
+    dropped_runs: list[str] = field(default_factory=list)  # no finite I, mu or phi
+    unsteady_runs: list[str] = field(default_factory=list)  # steady == False: used, flagged
 
     def __getitem__(self, law: str) -> LawResult:
         return self.laws_[law]
@@ -158,8 +166,31 @@ class Calibration:
                     scaling_exponent=SCALING_P, source=source, **cubics)
 
 
+def _run_names(table) -> list[str]:
+    job = table["job"].astype(str) if "job" in table.columns else table.index.astype(str)
+    return [f"{s}/{j}" for s, j in zip(table["sweep"].astype(str), job, strict=True)]
+
+
 def calibrate(table) -> Calibration:
-    """Every law of the paper from one campaign table (module docstring)."""
+    """Every law of the paper from one campaign table (module docstring).
+
+    Runs without a finite I, mu or phi (a failed measurement) are left out and listed in
+    ``dropped_runs``; runs whose ``steady`` column is False are used and listed in
+    ``unsteady_runs`` (the calibration file shows both).
+    """
+    if "sweep" not in table.columns:
+        check_table(table)  # names the missing column
+    ok = np.ones(len(table), bool)
+    for col in ("I", "mu", "phi"):
+        if col in table.columns:
+            ok &= np.isfinite(pd.to_numeric(table[col], errors="coerce").to_numpy(float))
+    dropped = [n for n, k in zip(_run_names(table), ok, strict=True) if not k]
+    table = table[ok].reset_index(drop=True)
+    unsteady = []
+    if "steady" in table.columns:
+        flags = table["steady"].to_numpy(dtype=object)
+        unsteady = [n for n, f in zip(_run_names(table), flags, strict=True) if f is False
+                    or f == 0 or str(f).lower() == "false"]
     sweeps = classify(table)
     cols = columns(table)
     mu_ref, rho_ref = reference_values(sweeps)
@@ -173,7 +204,7 @@ def calibrate(table) -> Calibration:
         "size_corrections": size_corrections(cols, sweeps, mono, mu_ref),
         "scaling": scaling_law(cols, sweeps, mu_ref),
     }
-    return Calibration(mu_ref, rho_ref, sweeps, int(len(table)), laws)
+    return Calibration(mu_ref, rho_ref, sweeps, int(len(table)), laws, dropped, unsteady)
 
 
 def unused_sweeps(cal: Calibration) -> list[str]:

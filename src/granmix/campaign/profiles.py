@@ -1,0 +1,75 @@
+"""Campaign profiles: ``paper`` runs every sweep config as shipped, ``quick`` shrinks every one
+the same way (docs/campaign.md, "Profiles"):
+
+- state points: at most ``QUICK_POINTS`` of the sweep's inertial numbers or top speeds, evenly
+  spaced by rank in the sorted list, the first and last kept (a ``log_range`` keeps its range
+  with ``num`` at most ``QUICK_POINTS``);
+- box: ``cell.length_x`` and ``cell.length_z`` at most ``QUICK_LENGTH`` D43, ``cell.bed_height``
+  at most ``QUICK_BED`` D43;
+- sampling window: ``sampling.window_strain`` at most ``QUICK_WINDOW_STRAIN``
+  (``window_time`` at most ``QUICK_WINDOW_TIME`` s), and ``protocol.max_transient_strain`` at
+  most ``QUICK_TRANSIENT_STRAIN``.
+
+Values already below the caps are kept, so a small config is unchanged. The changes made are
+returned beside the new config, and the campaign writes them into every run's folder.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from granmix.config.sweep import SweepConfig
+from granmix.core.errors import InputError
+
+PROFILES = ("paper", "quick")
+QUICK_POINTS = 6
+QUICK_LENGTH = 6.0  # [D43]
+QUICK_BED = 10.0  # [D43]
+QUICK_WINDOW_STRAIN = 1.0
+QUICK_WINDOW_TIME = 1.0  # [s]
+QUICK_TRANSIENT_STRAIN = 3.0
+
+_CAPS = (("cell", "length_x", QUICK_LENGTH), ("cell", "length_z", QUICK_LENGTH),
+         ("cell", "bed_height", QUICK_BED),
+         ("sampling", "window_strain", QUICK_WINDOW_STRAIN),
+         ("sampling", "window_time", QUICK_WINDOW_TIME),
+         ("protocol", "max_transient_strain", QUICK_TRANSIENT_STRAIN))
+
+
+def _fewer(values: list[float]) -> list[float]:
+    values = sorted(values)
+    if len(values) <= QUICK_POINTS:
+        return values
+    keep = np.unique(np.round(np.linspace(0, len(values) - 1, QUICK_POINTS)).astype(int))
+    return [values[k] for k in keep]
+
+
+def apply_profile(sweep: SweepConfig, profile: str) -> tuple[SweepConfig, dict]:
+    """(the sweep under ``profile``, {changed field: [old, new]})."""
+    if profile not in PROFILES:
+        raise InputError("--profile", profile, " or ".join(PROFILES))
+    if profile == "paper":
+        return sweep, {}
+    spec = sweep.sweep.model_dump()
+    base = copy.deepcopy(sweep.base)
+    changes: dict[str, list] = {}
+    for key in ("inertial_numbers", "top_speeds"):
+        if spec.get(key):
+            new = _fewer(spec[key])
+            if new != sorted(spec[key]):
+                changes[f"sweep.{key}"] = [spec[key], new]
+            spec[key] = new
+    if spec.get("log_range") and spec["log_range"]["num"] > QUICK_POINTS:
+        changes["sweep.log_range.num"] = [spec["log_range"]["num"], QUICK_POINTS]
+        spec["log_range"]["num"] = QUICK_POINTS
+    resolved = sweep.run_configs()[0][1].resolved()  # every default filled in
+    for section, key, cap in _CAPS:
+        old = resolved[section][key]
+        if old is None or old <= cap:
+            continue
+        base.setdefault(section, {})[key] = cap
+        changes[f"{section}.{key}"] = [old, cap]
+    spec = {k: v for k, v in spec.items() if v is not None}
+    return SweepConfig.from_dict({"sweep": spec, **base}, "quick profile"), changes

@@ -1,0 +1,34 @@
+"""``granmix campaign``: every sweep config of a folder as one resumable job queue."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from granmix.cli.app import app
+
+
+@app.command()
+def campaign(
+    folder: Path = typer.Argument(..., help="A folder of sweep configs (*.toml with [sweep])."),
+    out: Path = typer.Option(..., "--out", "-o", help="Campaign folder."),
+    profile: str = typer.Option("paper", "--profile",
+                                help="paper: the configs as shipped; quick: every config "
+                                     "shrunk the same way (docs/campaign.md)."),
+    workers: int = typer.Option(None, "--workers", "-j", help="Parallel runs (default: cores)."),
+    dask: str = typer.Option(None, "--dask", help="tcp://HOST:PORT or local:N (Dask cluster)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q"),
+):
+    """Run (or resume) a campaign: DIR/campaign.parquet with every run and its mixture."""
+    from granmix.campaign.multi_sweep import run_campaign
+
+    if dask:
+        from granmix.campaign.dask_executor import dask_executor
+
+        with dask_executor(dask) as executor:
+            table = run_campaign(folder, out, profile=profile, executor=executor, quiet=quiet)
+    else:
+        table = run_campaign(folder, out, profile=profile, workers=workers, quiet=quiet)
+    n_sweeps = table["sweep"].nunique() if len(table) else 0
+    typer.echo(f"{len(table)} runs of {n_sweeps} sweeps in {Path(out) / 'campaign.parquet'}")
