@@ -59,8 +59,24 @@ def fit(
 def figures(
     sweep_dirs: list[Path] = typer.Argument(..., help="One or several sweep folders."),
     out: Path = typer.Option(None, "--out", "-o", help="Figure folder (default: DIR/figures)."),
+    coefficients: Path = typer.Option(None, "--coefficients", "-c",
+                                      help="A calibration file: its curves beside the paper's "
+                                           "(campaign folders; default DIR/coefficients.toml "
+                                           "when present)."),
 ):
-    """Draw mu(I), phi(I), parity and scaling figures (PNG and PDF)."""
+    """Draw mu(I), phi(I), parity and scaling figures (PNG and PDF).
+
+    A campaign folder (campaign.parquet) gets the campaign figures: per family, parity, both
+    scalings, with the paper's and the calibrated curves (docs/calibration.md)."""
+    from granmix.cli.calibrate import campaign_figures, is_campaign
+
+    if len(sweep_dirs) == 1 and is_campaign(sweep_dirs[0]):
+        for path in campaign_figures(sweep_dirs[0], out, coefficients):
+            typer.echo(str(path))
+        return
+    if coefficients is not None:
+        raise InputError("--coefficients", str(coefficients),
+                         "with one campaign folder (granmix campaign), not sweep folders")
     import pandas as pd
 
     from granmix.figures import write_figures

@@ -39,6 +39,8 @@ def print_calibration(cal, console: Console) -> None:
         console.print(f"[bold]{name}[/] ({law.equations}): {law.status}")
         if law.missing:
             console.print(f"  missing: {law.missing}")
+        for text in law.warnings():
+            console.print(f"  [yellow]warning[/]: {text}")
         for k, entry in law.coefficients().items():
             lo, hi = entry["ci95"]
             console.print(f"  {k:16s} = {_fmt(entry['value']):>11s}  "
@@ -73,3 +75,21 @@ def calibrate(
     if not quiet:
         print_calibration(cal, Console(highlight=False, soft_wrap=True))
     typer.echo(f"calibration written to {out}")
+
+
+def is_campaign(folder: Path) -> bool:
+    return any((Path(folder) / n).is_file() for n in CAMPAIGN_TABLES)
+
+
+def campaign_figures(folder: Path, out: Path | None, coefficients: Path | None) -> list[Path]:
+    """The campaign figures of ``folder`` (``granmix figures DIR``), with the calibration of
+    ``coefficients`` (default: DIR/coefficients.toml when present) beside the paper's."""
+    from granmix.figures.campaign_figures import write_campaign_figures
+    from granmix.rheology.calibration_file import load_laws
+
+    folder = Path(folder)
+    if coefficients is None and (folder / "coefficients.toml").is_file():
+        coefficients = folder / "coefficients.toml"
+    laws = load_laws(coefficients) if coefficients is not None else None
+    return write_campaign_figures(read_campaign_table(folder), out or folder / "figures",
+                                  laws=laws)

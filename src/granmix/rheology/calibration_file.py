@@ -50,6 +50,8 @@ def _law_section(result) -> dict:
            "sweeps": list(result.sweeps)}
     if result.missing:
         out["missing"] = result.missing
+    if result.warnings():
+        out["warnings"] = result.warnings()
     if result.fits:
         out["coefficients"] = result.coefficients()
         out["quality"] = {k: f.quality() for k, f in result.fits.items()}

@@ -53,6 +53,15 @@ class LawResult:
     def calibrated(self) -> bool:
         return self.status == "calibrated"
 
+    def warnings(self) -> list[str]:
+        """Doubtful fits, in words: coefficients on a bound of their fit (no interval)."""
+        out = []
+        for name, fit in self.fits.items():
+            if fit.at_bound:
+                out.append(f"{name}: {', '.join(fit.at_bound)} on a bound of the fit (no "
+                           "interval: the data do not determine it)")
+        return out
+
     def coefficients(self) -> dict[str, dict]:
         """{name: {"value", "ci95": [lo, hi], "stderr"}} over every fit of the law."""
         out = {}
@@ -142,6 +151,26 @@ def _rms_by_sweep(pts: Points, sweeps, y_name: str, fitted: np.ndarray) -> dict:
     return out
 
 
+def _agreement_tests(cols, sel, fits, model_of) -> dict:
+    """The chi2 agreement of mu and phi of the sweeps ``sel`` (all together, and each alone)
+    with ``model_of(name, group, points)(theta, I)`` at the coefficients and covariance of
+    ``fits[name]`` (:func:`granmix.rheology.calibration_fits.agreement`)."""
+    tests = {}
+    for name in ("mu", "phi"):
+        fit = fits[name]
+        theta = np.array([fit.params[k] for k in fit.names])
+        scale = fit.covariance_scale if fit.weighted else 1.0
+        out = {}
+        for key, group in {"all": sel, **{s.label: [s] for s in sel}}.items():
+            pts = points(cols, group)
+            model = model_of(name, group, pts)
+            out[key] = agreement(getattr(pts, name), pts.sigma(name, model, theta),
+                                 lambda th, m=model, I=pts.I: m(th, I), theta, fit.covariance,
+                                 error_scale=scale)
+        tests[name] = out
+    return tests
+
+
 # ------------------------------------------------------------------ eqs. 10-15
 def monodisperse_law(cols, sweeps, mu_ref, rho_ref) -> LawResult:
     """mu1, mu2, I0, phic, a, gamma of the monodisperse sweeps at the reference friction and
@@ -178,21 +207,9 @@ def density_collapse(cols, sweeps, mono: LawResult, mu_ref, rho_ref) -> LawResul
         if not mono.calibrated:
             what.append("the monodisperse law")
         return LawResult("density_collapse", eq, "missing", missing=" and ".join(what))
-    tests = {}
-    for name, curve in (("mu", mu_of_I), ("phi", phi_of_I)):
-        fit = mono.fits[name]
-        theta = np.array([fit.params[k] for k in fit.names])
-        scale = fit.covariance_scale if fit.weighted else 1.0
-        groups = {"all": sel, **{s.label: [s] for s in sel}}
-        out = {}
-        for key, group in groups.items():
-            pts = points(cols, group)
-            sigma = pts.sigma(name, lambda th, I, c=curve: c(I, *th), theta)
-            res = agreement(getattr(pts, name), sigma,
-                            lambda th, I=pts.I, c=curve: c(I, *th), theta, fit.covariance,
-                            error_scale=scale)
-            out[key] = res
-        tests[name] = out
+    curves = {"mu": mu_of_I, "phi": phi_of_I}
+    tests = _agreement_tests(cols, sel, mono.fits,
+                             lambda name, group, pts: lambda th, I: curves[name](I, *th))
     if tests["mu"]["all"] is None:
         return LawResult("density_collapse", eq, "missing", tuple(s.label for s in sel),
                          missing="standard errors of mu and phi (the test needs them)")
@@ -320,19 +337,9 @@ def friction_mixing(cols, sweeps, friction: LawResult) -> LawResult:
             what.append("the friction law")
         return LawResult("friction_mixing", eq, "missing", missing=" and ".join(what))
 
-    tests = {}
-    for name, make in (("mu", _friction_mu_model), ("phi", _friction_phi_model)):
-        fit = friction.fits[name]
-        theta = np.array([fit.params[k] for k in fit.names])
-        scale = fit.covariance_scale if fit.weighted else 1.0
-        out = {}
-        for key, group in {"all": sel, **{s.label: [s] for s in sel}}.items():
-            pts = points(cols, group)
-            model = make(*_phase_matrices(group, pts))
-            out[key] = agreement(getattr(pts, name), pts.sigma(name, model, theta),
-                                 lambda th, m=model, I=pts.I: m(th, I), theta,
-                                 fit.covariance, error_scale=scale)
-        tests[name] = out
+    makers = {"mu": _friction_mu_model, "phi": _friction_phi_model}
+    tests = _agreement_tests(cols, sel, friction.fits, lambda name, group, pts:
+                             makers[name](*_phase_matrices(group, pts)))
     mu_fit, phi_fit = friction.fits["mu"], friction.fits["phi"]
     th_mu = [mu_fit.params[k] for k in MU_FORMS]
     th_phi = [phi_fit.params[k] for k in PHI_FORMS]
