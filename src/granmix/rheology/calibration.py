@@ -21,16 +21,17 @@ friction mixing rule), and, for a law the campaign cannot calibrate, which sweep
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
 
+from granmix.core.errors import InputError
 from granmix.rheology.calibration_laws import (
     MU_FORMS,
     PHI_FORMS,
     LawResult,
-    _close,
+    close_to,
     columns,
     density_collapse,
     friction_law,
@@ -68,7 +69,7 @@ def scaling_law(cols, sweeps: list[SweepInfo], mu_ref) -> LawResult:
     friction, with the mu prediction statistics of each cubic for every family."""
     eq = "eqs. 34-35 (ln(mu Theta^p [/ phi^2]) = cubic in ln I, p = 1/6)"
     sel = [s for s in sweeps if mu_ref is not None and s.family in (
-        "monodisperse", "density_mixture") and _close(s.friction, mu_ref)]
+        "monodisperse", "density_mixture") and close_to(s.friction, mu_ref)]
     pts = points(cols, sel) if sel else None
     if not sel or pts.Theta is None or pts.I.size <= len(CUBIC_NAMES):
         return LawResult("scaling", eq, "missing", tuple(s.label for s in sel),
@@ -96,8 +97,7 @@ def scaling_law(cols, sweeps: list[SweepInfo], mu_ref) -> LawResult:
 
 
 def _renamed(fit, law: str):
-    from dataclasses import replace
-
+    """The fit with its coefficient names prefixed by the law (c3 -> modified_c3)."""
     names = tuple(f"{law}_{k}" for k in fit.names)
     ren = dict(zip(fit.names, names, strict=True))
     return replace(fit, names=names, params={ren[k]: v for k, v in fit.params.items()},
@@ -133,8 +133,6 @@ class Calibration:
         """The calibrated laws for ``predict``; None where a law is missing (refused there)."""
         mono = self.laws_["monodisperse"]
         if not mono.calibrated:
-            from granmix.core.errors import InputError
-
             raise InputError("calibration", "no monodisperse law",
                              "a campaign with monodisperse sweeps")
         c = {**mono.fits["mu"].params, **mono.fits["phi"].params}
@@ -214,6 +212,3 @@ def unused_sweeps(cal: Calibration) -> list[str]:
         used.update(r.sweeps)
     return [s.label for s in cal.sweeps if s.label not in used]
 
-
-def finite(x) -> bool:
-    return x is not None and bool(np.isfinite(x))

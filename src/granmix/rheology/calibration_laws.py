@@ -116,7 +116,7 @@ def points(cols: dict[str, np.ndarray], sweeps: list[SweepInfo]) -> Points:
                   {k: err(k) for k in ("I", "mu", "phi", "Theta")}, index)
 
 
-def _close(a: float, b: float) -> bool:
+def close_to(a: float, b: float) -> bool:
     return abs(a - b) <= _CLOSE * max(1.0, abs(b))
 
 
@@ -177,7 +177,7 @@ def monodisperse_law(cols, sweeps, mu_ref, rho_ref) -> LawResult:
     density, every diameter pooled (the paper fitted 5 mm and checked the sizes against it)."""
     eq = "eqs. 10-15 (mu(I), phi(I) of monodisperse grains)"
     sel = [s for s in sweeps if s.family == "monodisperse" and mu_ref is not None
-           and _close(s.friction, mu_ref) and _close(s.density, rho_ref)]
+           and close_to(s.friction, mu_ref) and close_to(s.density, rho_ref)]
     if not sel:
         return LawResult("monodisperse", eq, "missing",
                          missing="monodisperse sweeps (one diameter, density and friction)")
@@ -199,9 +199,9 @@ def density_collapse(cols, sweeps, mono: LawResult, mu_ref, rho_ref) -> LawResul
     monodisperse curves with I built on rho_s? chi2 test of each set and of all of them."""
     eq = "paper sec. III.A.2 (density sets on the monodisperse mu(I), phi(I))"
     sel = [s for s in sweeps if mu_ref is not None and (
-        (s.family == "monodisperse" and _close(s.friction, mu_ref)
-         and not _close(s.density, rho_ref))
-        or (s.family == "density_mixture" and _close(s.friction, mu_ref)))]
+        (s.family == "monodisperse" and close_to(s.friction, mu_ref)
+         and not close_to(s.density, rho_ref))
+        or (s.family == "density_mixture" and close_to(s.friction, mu_ref)))]
     if not sel or not mono.calibrated:
         what = [] if sel else ["monodisperse sweeps at another density or density mixtures"]
         if not mono.calibrated:
@@ -287,13 +287,13 @@ def friction_law(cols, sweeps, rho_ref) -> LawResult:
     the levels)."""
     eq = "eqs. 16-21 (mu1, phic: A + B exp(-k mu_p); I0, gamma: A + B mu_p; mu2, a: constants)"
     sel = [s for s in sweeps if s.family == "monodisperse" and rho_ref is not None
-           and _close(s.density, rho_ref)]
+           and close_to(s.density, rho_ref)]
     levels = sorted({round(s.friction, 9) for s in sel})
     if len(levels) < 3:
         return LawResult("friction_law", eq, "missing", tuple(s.label for s in sel),
                          missing=f"monodisperse sweeps at >= 3 particle frictions (have "
                                  f"{len(levels)}: {', '.join(f'{m:g}' for m in levels)})")
-    starts = {m: _starts(points(cols, [s for s in sel if _close(s.friction, m)]))
+    starts = {m: _starts(points(cols, [s for s in sel if close_to(s.friction, m)]))
               for m in levels}
     x = np.array(levels)
     ones = np.ones_like(x)
@@ -373,7 +373,7 @@ def size_corrections(cols, sweeps, mono: LawResult, mu_ref) -> LawResult:
     the monodisperse parameters' own covariance too (they are measured relative to them)."""
     eq = "eqs. 28-33, Table 1 (X_mix = X_mono + C1 + C2 delta + C3 S delta^2)"
     sel = [s for s in sweeps if s.family == "size_mixture" and mu_ref is not None
-           and _close(s.friction, mu_ref)]
+           and close_to(s.friction, mu_ref)]
     design = np.array([[1.0, s.delta, s.S * s.delta**2] for s in sel]).reshape(-1, 3)
     what = []
     if len(sel) < 4 or np.linalg.matrix_rank(design) < 3:

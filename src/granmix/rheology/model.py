@@ -14,6 +14,9 @@ Geometry"), numbered as in its LaTeX source:
 - (34) Kim-Kamrin scaling ln(mu Theta^(1/6)) = cubic in ln I
 - (35) modified scaling ln(mu Theta^(1/6) / phi^2) = cubic in ln I
 
+Every function takes ``laws``: the paper's coefficients (``PAPER_LAWS``, the default) or a
+calibration's (:class:`Laws`, docs/calibration.md).
+
 Per-phase coefficients (the choice ``predict`` must make): each phase i gets its own X_i before
 the volume average. The paper fitted its size mixtures with mu_p = 0.53 grains against the
 monodisperse reference values (its source comments read ``phicmixer = 0.5857 + ...``), and its
