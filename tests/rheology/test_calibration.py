@@ -125,3 +125,16 @@ def test_table_without_a_descriptor_is_refused_naming_it():
     table = synthetic_campaign(0).drop(columns=["delta"])
     with pytest.raises(InputError, match="no column 'delta'"):
         calibrate(table)
+
+
+def test_runs_without_a_measurement_are_left_out_and_unsteady_ones_flagged():
+    table = synthetic_campaign(4)
+    table["job"] = [f"{k:02d}" for k in range(len(table))]
+    table["steady"] = True
+    table.loc[3, "mu"] = np.nan  # a run whose coarse graining gave no mu
+    table.loc[7, "steady"] = False
+    cal = calibrate(table)
+    assert cal.dropped_runs == ["rho 500/03"]
+    assert cal.unsteady_runs == ["rho 500/07"]
+    assert cal.n_runs == len(table) - 1
+    assert cal.missing() == {}

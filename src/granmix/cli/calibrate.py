@@ -35,6 +35,12 @@ def print_calibration(cal, console: Console) -> None:
     console.print(f"reference grains: mu_p = {cal.reference_friction}, "
                   f"rho = {cal.reference_density} kg/m^3; {cal.n_runs} runs in "
                   f"{len(cal.sweeps)} sweeps")
+    if cal.dropped_runs:
+        console.print(f"[yellow]left out[/] (no finite I, mu or phi): "
+                      f"{', '.join(cal.dropped_runs)}")
+    if cal.unsteady_runs:
+        console.print(f"[yellow]not steady[/] (used, flagged in the file): "
+                      f"{', '.join(cal.unsteady_runs)}")
     for name, law in cal.laws_.items():
         console.print(f"[bold]{name}[/] ({law.equations}): {law.status}")
         if law.missing:

@@ -46,6 +46,7 @@ from granmix.rheology.calibration_table import (
     classify,
     reference_values,
 )
+from granmix.rheology.fits import FitError
 from granmix.rheology.model import (
     PARAM_NAMES,
     FrictionLaw,
@@ -76,10 +77,14 @@ def scaling_law(cols, sweeps: list[SweepInfo], mu_ref) -> LawResult:
                          missing="a Theta column (finite, > 0) on > 4 runs of monodisperse or "
                                  "density sets at the reference friction")
     fits = {}
-    for law in SCALING_LAWS:
-        fits[law] = fit_scaling(pts.I, pts.mu, pts.Theta, pts.phi, law=law, p=SCALING_P,
-                                mu_err=pts.err["mu"], Theta_err=pts.err["Theta"],
-                                phi_err=pts.err["phi"], I_err=pts.err["I"])
+    try:
+        for law in SCALING_LAWS:
+            fits[law] = fit_scaling(pts.I, pts.mu, pts.Theta, pts.phi, law=law, p=SCALING_P,
+                                    mu_err=pts.err["mu"], Theta_err=pts.err["Theta"],
+                                    phi_err=pts.err["phi"], I_err=pts.err["I"])
+    except (InputError, FitError) as exc:  # e.g. a run with mu = 0: no logarithm
+        return LawResult("scaling", eq, "failed", tuple(s.label for s in sel),
+                         missing=str(exc))
     tests = {}
     for family in dict.fromkeys(s.family for s in sweeps):
         group = [s for s in sweeps if s.family == family]
