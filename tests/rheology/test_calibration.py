@@ -26,7 +26,7 @@ def _coverage(trials: int):
     p_values = defaultdict(list)
     for seed in range(trials):
         table = synthetic_campaign(seed)
-        cal = calibrate(table)
+        cal = calibrate(table, sweep_fits=False)  # the per-sweep fits add no coefficient
         assert cal.missing() == {}
         coeffs = cal.coefficients()
         # The Theta column obeys one scaling exactly: the Kim-Kamrin cubic is checked on a
@@ -86,6 +86,15 @@ def test_collapse_and_mixing_tests_reject_data_off_the_law():
     bad = calibrate(_shifted(table, mixtures, "phi", 0.004))
     assert good["friction_mixing"].tests["phi"]["all"]["p_value"] > 1e-3
     assert bad["friction_mixing"].tests["phi"]["all"]["p_value"] < 1e-6
+    # ... and each mixture's own fit moves phic by exactly the shift (phi + c: phic + c), the
+    # rule (fitted on the monodisperse sweeps) not at all, and z by shift / its error
+    for label in mixtures:
+        ok, off = (c["friction_mixing"].per_sweep[label]["phic"] for c in (good, bad))
+        assert off["measured"] - ok["measured"] == pytest.approx(0.004, abs=1e-7)
+        assert off["law"] == pytest.approx(ok["law"], abs=1e-12)
+        total = (off["measured"] - off["law"]) / off["z"]
+        assert off["z"] - ok["z"] == pytest.approx(0.004 / total, rel=1e-3)
+        assert abs(ok["z"]) < 3
 
 
 def test_laws_the_campaign_cannot_calibrate_say_what_is_missing():

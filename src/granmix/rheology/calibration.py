@@ -174,12 +174,14 @@ def _run_names(table) -> list[str]:
     return [f"{s}/{j}" for s, j in zip(table["sweep"].astype(str), job, strict=True)]
 
 
-def calibrate(table) -> Calibration:
+def calibrate(table, *, sweep_fits: bool = True) -> Calibration:
     """Every law of the paper from one campaign table (module docstring).
 
     Runs without a finite I, mu or phi (a failed measurement) are left out and listed in
     ``dropped_runs``; runs whose ``steady`` column is False are used and listed in
-    ``unsteady_runs`` (the calibration file shows both).
+    ``unsteady_runs`` (the calibration file shows both). ``sweep_fits``: also fit each
+    friction and size mixture alone and compare its parameters with the law's (the
+    ``residuals`` of those laws; off in the coverage test, where it only costs time).
     """
     if "sweep" not in table.columns:
         check_table(table)  # names the missing column
@@ -203,8 +205,8 @@ def calibrate(table) -> Calibration:
         "monodisperse": mono,
         "density_collapse": density_collapse(cols, sweeps, mono, mu_ref, rho_ref),
         "friction_law": fl,
-        "friction_mixing": friction_mixing(cols, sweeps, fl),
-        "size_corrections": size_corrections(cols, sweeps, mono, mu_ref),
+        "friction_mixing": friction_mixing(cols, sweeps, fl, sweep_fits),
+        "size_corrections": size_corrections(cols, sweeps, mono, mu_ref, sweep_fits),
         "scaling": scaling_law(cols, sweeps, mu_ref),
     }
     return Calibration(mu_ref, rho_ref, sweeps, int(len(table)), laws, dropped, unsteady)

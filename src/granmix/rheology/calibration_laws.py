@@ -8,6 +8,7 @@ coefficients), or ``missing`` (which sweeps the law needs and the campaign lacks
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,6 +17,7 @@ from granmix.rheology.calibration_fits import (
     agreement,
     effective_sigma,
     joint_fit,
+    numeric_jacobian,
     with_added_covariance,
 )
 from granmix.rheology.calibration_table import SweepInfo
@@ -27,7 +29,7 @@ from granmix.rheology.fits import (
     mu_start,
     phi_start,
 )
-from granmix.rheology.model import PARAM_NAMES, mu_of_I, phi_of_I
+from granmix.rheology.model import mu_of_I, phi_of_I
 
 MU_FORMS = ("mu1_A", "mu1_B", "mu1_k", "mu2", "I0_A", "I0_B")
 PHI_FORMS = ("phic_A", "phic_B", "phic_k", "a", "gamma_A", "gamma_B")
@@ -169,6 +171,36 @@ def _agreement_tests(cols, sel, fits, model_of) -> dict:
                                  error_scale=scale)
         tests[name] = out
     return tests
+
+
+BLOCKS = {"mu": ("mu1", "mu2", "I0"), "phi": ("phic", "a", "gamma")}
+
+
+def measured_vs_law(cols, sweep: SweepInfo, law_params, fits) -> dict:
+    """One sweep's own fit of eqs. 8-9 beside what a law predicts for it, per parameter:
+    ``{k: {"measured", "ci95", "law", "law_stderr", "z"}}`` with
+    z = (measured - law) / sqrt(stderr_measured^2 + stderr_law^2), the law's error propagated
+    from the covariance of ``fits[block]``; ``law_params(block, theta)`` gives the block's three
+    parameters. A block whose fit fails is left out."""
+    pts = points(cols, [sweep])
+    out = {}
+    for name, fitter in (("mu", fit_mu_of_I), ("phi", fit_phi_of_I)):
+        e = pts.err[name]
+        try:
+            free = fitter(pts.I, getattr(pts, name), e, pts.err["I"] if e is not None else None)
+        except (FitError, ValueError):
+            continue
+        fit = fits[name]
+        theta = np.array([fit.params[k] for k in fit.names])
+        law = law_params(name, theta)
+        G = numeric_jacobian(lambda th, n=name: np.array(law_params(n, th)), theta)
+        law_se = np.sqrt(np.clip(np.diag(G @ fit.covariance @ G.T), 0.0, None))
+        for k, v, se in zip(BLOCKS[name], law, law_se, strict=True):
+            total = math.hypot(free.stderr[k], se)
+            out[k] = {"measured": free.params[k], "ci95": list(free.ci95[k]), "law": float(v),
+                      "law_stderr": float(se),
+                      "z": float((free.params[k] - v) / total) if total > 0 else None}
+    return out
 
 
 # ------------------------------------------------------------------ eqs. 10-15
@@ -326,9 +358,10 @@ def friction_law(cols, sweeps, rho_ref) -> LawResult:
 
 
 # ------------------------------------------------------------------ eqs. 22-27
-def friction_mixing(cols, sweeps, friction: LawResult) -> LawResult:
+def friction_mixing(cols, sweeps, friction: LawResult, sweep_fits: bool = True) -> LawResult:
     """The friction mixtures against the volume-weighted friction law of their phases: a
-    chi2 test per sweep and pooled, and each sweep's parameters by the rule."""
+    chi2 test per sweep and pooled, and (``sweep_fits``) each sweep's own parameters beside
+    the rule's (:func:`measured_vs_law`)."""
     eq = "eqs. 22-27 (X_mix = sum_i eps_i X(mu_p,i))"
     sel = [s for s in sweeps if s.family == "friction_mixture"]
     if not sel or not friction.calibrated:
@@ -340,16 +373,15 @@ def friction_mixing(cols, sweeps, friction: LawResult) -> LawResult:
     makers = {"mu": _friction_mu_model, "phi": _friction_phi_model}
     tests = _agreement_tests(cols, sel, friction.fits, lambda name, group, pts:
                              makers[name](*_phase_matrices(group, pts)))
-    mu_fit, phi_fit = friction.fits["mu"], friction.fits["phi"]
-    th_mu = [mu_fit.params[k] for k in MU_FORMS]
-    th_phi = [phi_fit.params[k] for k in PHI_FORMS]
     per = {}
     for s in sel:
-        rule_params = {k: 0.0 for k in PARAM_NAMES}
-        for eps, m in zip(s.fractions, s.phase_frictions, strict=True):
-            for k, v in friction_forms(th_mu, th_phi, m).items():
-                rule_params[k] += eps * v
-        per[s.label] = {"rule": rule_params}
+        def rule(name, th, s=s):
+            forms = [friction_forms(th, np.zeros(6), m) if name == "mu" else
+                     friction_forms(np.zeros(6), th, m) for m in s.phase_frictions]
+            return [sum(e * f[k] for e, f in zip(s.fractions, forms, strict=True))
+                    for k in BLOCKS[name]]
+        if sweep_fits:
+            per[s.label] = measured_vs_law(cols, s, rule, friction.fits)
     status = "tested" if tests["mu"]["all"] is not None else "missing"
     return LawResult("friction_mixing", eq, status, tuple(s.label for s in sel), tests=tests,
                      per_sweep=per,
@@ -367,7 +399,8 @@ def _size_model(base, keys, delta, S, curve):
     return model
 
 
-def size_corrections(cols, sweeps, mono: LawResult, mu_ref) -> LawResult:
+def size_corrections(cols, sweeps, mono: LawResult, mu_ref,
+                     sweep_fits: bool = True) -> LawResult:
     """Table 1's C1 + C2 delta + C3 S delta^2 (and D1-D3) on top of the monodisperse
     parameters, fitted jointly to every size mixture at the reference friction. C1 and D1 carry
     the monodisperse parameters' own covariance too (they are measured relative to them)."""
@@ -411,5 +444,11 @@ def size_corrections(cols, sweeps, mono: LawResult, mu_ref) -> LawResult:
         extra[np.ix_(idx, idx)] = c_base
         fits[name] = with_added_covariance(fit, extra)
         per[name] = _rms_by_sweep(pts, sel, name, getattr(pts, name) - fit.residuals)
+    if sweep_fits:  # each mixture's own parameters beside Table 1's (the paper's Table data)
+        for s in sel:
+            def law(name, th, s=s):
+                c = np.asarray(th).reshape(3, 3) @ np.array([1.0, s.delta, s.S * s.delta**2])
+                return [base[k] + c[j] for j, k in enumerate(BLOCKS[name])]
+            per[s.label] = measured_vs_law(cols, s, law, fits)
     return LawResult("size_corrections", eq, "calibrated", tuple(s.label for s in sel),
                      fits=fits, per_sweep=per)
