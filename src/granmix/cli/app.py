@@ -39,6 +39,8 @@ def _root(
 
 def _register():
     # Sub-command modules register themselves on ``app`` when imported.
+    import granmix.cli.calibrate  # noqa: F401
+    import granmix.cli.campaign  # noqa: F401
     from granmix.cli import analysis, bench, predict, run, sweep  # noqa: F401
 
 

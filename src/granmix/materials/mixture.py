@@ -186,8 +186,10 @@ class Mixture:
 
     def skewness(self, weighting: PSDWeighting = "number") -> float:
         """S = <dr^3> / <dr^2>^(3/2) [-]; defined as 0 for a single-size set."""
-        _, m2, m3 = self.radius_moments(weighting)
-        if m2 == 0.0:
+        mean, m2, m3 = self.radius_moments(weighting)
+        # Also 0 where the spread is below round-off of <r> (a phase of vanishing fraction):
+        # S enters the model only as S delta^2, which is 0 there anyway.
+        if m2 <= (1e-12 * mean) ** 2:
             return 0.0
         return m3 / m2**1.5
 
