@@ -22,6 +22,14 @@ import xarray as xr
 from granmix.cg.fields import FIELD_META, frame_fields, new_accumulators
 from granmix.cg.grids import Grid3D, YGrid
 from granmix.cg.kernels import KERNEL_NAMES, kernel_std
+from granmix.cg.phases import (
+    PHASE_DERIVED_META,
+    PHASE_META,
+    derived_phase_fields,
+    flowing_phase_count,
+    phase_frame_fields,
+    phase_summary,
+)
 from granmix.core.errors import InputError
 
 COMPONENTS = ("x", "y", "z")
@@ -41,10 +49,13 @@ class CoarseGrainer:
     keep_frames : bool, optional
         Keep every frame's fields (needed for block-averaged errors). Default: True on a YGrid,
         False on a Grid3D.
+    phases : bool, optional
+        Also coarse-grain each phase's share (:mod:`granmix.cg.phases`). Default: when the first
+        frame's flowing grains belong to more than one phase (a mixture).
     """
 
     def __init__(self, grid: YGrid | Grid3D, kernel: str = "lucy", *, cutoff: float,
-                 keep_frames: bool | None = None):
+                 keep_frames: bool | None = None, phases: bool | None = None):
         if not isinstance(grid, (YGrid, Grid3D)):
             raise InputError("cg.grid", type(grid).__name__, "YGrid or Grid3D")
         if kernel not in KERNEL_NAMES:
@@ -55,10 +66,13 @@ class CoarseGrainer:
         self._kernel = kernel
         self._cutoff = float(cutoff)
         self._keep = isinstance(grid, YGrid) if keep_frames is None else bool(keep_frames)
+        self._phases_wanted = phases
         self._reset()
 
     def _reset(self) -> None:
         self._sums = None
+        self._phase_sums: dict[str, np.ndarray] | None = None
+        self._n_phases = 0
         self._frames: list[dict[str, np.ndarray]] = []
         self._times: list[float] = []
         self._walls: list[dict[str, np.ndarray]] = []
@@ -100,12 +114,29 @@ class CoarseGrainer:
             self._sums = new_accumulators(fields)
         for name, value in fields.items():
             self._sums[name] += value
+        self._add_phases(frame, fields)
         if self._keep:
             self._frames.append(fields)
         self._times.append(float(frame.time))
         walls = getattr(frame, "walls", {}) or {}
         self._walls.append({k: np.array(v) for k, v in walls.items()})
         return self
+
+    def _add_phases(self, frame, fields) -> None:
+        count = flowing_phase_count(frame)
+        if not self._times:  # first frame: decide once whether phases are resolved
+            wanted = self._phases_wanted
+            self._n_phases = count if (wanted or (wanted is None and count > 1)) else 0
+        if not self._n_phases:
+            return
+        if count > self._n_phases:
+            raise InputError("frame.particles.phase", count - 1,
+                             f"< {self._n_phases} (the phases of the first frame)")
+        shares = phase_frame_fields(frame, self._grid, self._cutoff, self._n_phases, fields)
+        if self._phase_sums is None:
+            self._phase_sums = {k: np.zeros_like(v) for k, v in shares.items()}
+        for name, value in shares.items():
+            self._phase_sums[name] += value
 
     # ------------------------------------------------------------------ results
     def _mean(self, name: str) -> np.ndarray:
@@ -174,6 +205,29 @@ class CoarseGrainer:
             return np.where(rho > 0, np.trace(self.kinetic_stress, axis1=-2, axis2=-1)
                             / (3.0 * rho), np.nan)
 
+    @property
+    def n_phases(self) -> int:
+        """Number of phases resolved (0: mixture fields only)."""
+        return self._n_phases
+
+    def phase_fields(self) -> dict[str, np.ndarray]:
+        """Time-averaged per-phase fields (leading phase axis): the densities of
+        :data:`granmix.cg.phases.PHASE_META` and the derived velocity, concentration, stress
+        share and temperature (:data:`granmix.cg.phases.PHASE_DERIVED_META`). Empty without
+        phases."""
+        if not self._n_phases or self._phase_sums is None:
+            return {}
+        means = {k: v / len(self._times) for k, v in self._phase_sums.items()}
+        return {**means, **derived_phase_fields(means, self.solid_fraction)}
+
+    def phase_summary(self, mask) -> list[dict]:
+        """Each phase's concentration and stress shares over the y bins ``mask`` (YGrid)."""
+        fields = self.phase_fields()
+        if not fields:
+            return []
+        mixture = {"stress": self.stress, "phi": self.solid_fraction}
+        return phase_summary(fields, mixture, np.asarray(mask, bool))
+
     def frame_series(self, name: str) -> np.ndarray:
         """One field of every accumulated frame, stacked (n_frames, ...).
 
@@ -240,6 +294,15 @@ class CoarseGrainer:
             meta = FIELD_META[name]
             data_vars[name] = (dims + meta["tail"], np.asarray(value),
                                {"units": meta["units"], "long_name": meta["long_name"]})
+        meta = {**PHASE_META, **PHASE_DERIVED_META}
+        phase_fields = self.phase_fields()
+        if phase_fields:
+            coords["phase"] = ("phase", np.arange(self._n_phases),
+                               {"long_name": "phase index into the mixture"})
+        for name, value in phase_fields.items():
+            data_vars[name] = (("phase",) + dims + meta[name]["tail"], value,
+                               {"units": meta[name]["units"],
+                                "long_name": meta[name]["long_name"]})
         if include_frames and self._keep and self._frames:
             coords["time"] = ("frame", self.times, {"units": "s", "long_name": "frame time"})
             for name in new_accumulators(self._frames[0]):

@@ -32,7 +32,7 @@ FIELD_META = {
 FRAME_FIELDS = ("rho", "phi", "momentum", "kinetic_stress", "contact_stress", "boundary_force")
 
 
-def _scatter(sources: Sources, grid, cutoff: float, box) -> np.ndarray:
+def scatter_sources(sources: Sources, grid, cutoff: float, box) -> np.ndarray:
     """Scatter sources on the grid: (n_points..., q) densities (per m on a YGrid, per m^3 in 3D)."""
     q = sources.w0.shape[1]
     period_y = float(box.lengths[1]) if box.periodic[1] else 0.0
@@ -67,10 +67,10 @@ def frame_fields(frame, grid: YGrid | Grid3D, cutoff: float) -> dict[str, np.nda
     box = frame.box
     if isinstance(grid, Grid3D):
         grid.check_spans(box)
-    part = _scatter(particle_sources(frame), grid, cutoff, box)
+    part = scatter_sources(particle_sources(frame), grid, cutoff, box)
     stress_src, boundary_src = contact_sources(frame)
-    contact = _scatter(stress_src, grid, cutoff, box)
-    boundary = _scatter(boundary_src, grid, cutoff, box)
+    contact = scatter_sources(stress_src, grid, cutoff, box)
+    boundary = scatter_sources(boundary_src, grid, cutoff, box)
     lead = part.shape[:-1]
     rho = part[..., 0]
     momentum = part[..., 2:5]

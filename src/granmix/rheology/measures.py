@@ -238,6 +238,9 @@ def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.
             summary[key] = _entry(bulk[key], r.stderr, r.converged)
         else:
             summary[key] = _entry(bulk[key], float("nan"), False)
+    phases = cg.phase_summary(mask)  # a mixture: each phase's concentration and stress shares
+    if phases:
+        summary["phases"] = phases
     if mode in ("gravity", "slope"):
         summary["local"] = {"y": y[mask].tolist()}
         for key in MEASURE_KEYS:
