@@ -57,13 +57,20 @@ def fit(
 
 @app.command()
 def figures(
-    sweep_dirs: list[Path] = typer.Argument(..., help="One or several sweep folders."),
+    sweep_dirs: list[Path] = typer.Argument(
+        ..., help="One or several sweep folders, or one run folder."),
     out: Path = typer.Option(None, "--out", "-o", help="Figure folder (default: DIR/figures)."),
 ):
-    """Draw mu(I), phi(I), parity and scaling figures (PNG and PDF)."""
+    """Draw mu(I), phi(I), parity and scaling figures of sweeps, or the profiles of a run."""
     import pandas as pd
 
     from granmix.figures import write_figures
+    from granmix.figures.profiles import write_run_figures
+
+    if len(sweep_dirs) == 1 and (sweep_dirs[0] / "profiles.nc").is_file():
+        for p in write_run_figures(sweep_dirs[0], out):
+            typer.echo(str(p))
+        return
 
     tables, fits = [], {}
     for d in sweep_dirs:
