@@ -61,6 +61,7 @@ def summary_table(fit: dict) -> Table:
 def run_demo(out, *, workers: int | None = None, console: Console | None = None) -> dict:
     """Run the demo into ``out``; returns the fit dict (also in ``out/fit.json``)."""
     from granmix.figures import write_figures
+    from granmix.figures.html_report import write_report
     from granmix.rheology.fits import fit_rheology
     from granmix.snapshots.atomic import atomic_write_json
 
@@ -82,4 +83,6 @@ def run_demo(out, *, workers: int | None = None, console: Console | None = None)
     console.print(f"wrote {out / 'fit.json'}, {out / 'results.csv'} and "
                   f"{len(paths)} figures in {out / 'figures'} "
                   f"({time.monotonic() - t0:.0f} s)")
+    report = write_report([out], out / "report.html")
+    console.print(f"wrote {report}: the whole demo on one page (opens offline in a browser)")
     return fit
