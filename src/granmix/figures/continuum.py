@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from granmix.continuum import LocalRheology, plane_shear
 from granmix.core.errors import InputError
-from granmix.figures.profiles import shade_excluded
+from granmix.figures.profiles import bed_bins, shade_excluded
 from granmix.figures.style import COLOURS, DPI, PAPER_RED, panel_title
 
 GRAVITY_ANGLE = {"none": None, "vertical": 0.0}
@@ -58,13 +58,17 @@ def compare(ds, run: dict, law: LocalRheology) -> dict:
             "relative": (q_c - q_dem) / q_dem if q_dem else math.nan}
 
 
-def plot_dem_vs_continuum(ds, comparison: dict, *, title: str = "") -> Figure:
-    """Velocity (a) and solid fraction (b) against height: DEM (CG) and continuum."""
+def plot_dem_vs_continuum(ds, comparison: dict, *, title: str = "",
+                          extra: dict | None = None) -> Figure:
+    """Velocity (a) and solid fraction (b) against height: DEM (CG) and continuum; ``extra``
+    maps labels to more continuum profiles (:class:`granmix.continuum.FlowProfile`) drawn
+    dashed."""
     flow = comparison["flow"]
     d43 = float(ds.attrs["D43"])
     b = float(ds.attrs["bottom_y"])
     fig = Figure(figsize=(10.0, 4.6), dpi=DPI, layout="constrained")
     axes = [fig.add_subplot(1, 2, k + 1) for k in range(2)]
+    ds = ds.isel(y=np.flatnonzero(bed_bins(ds)))
     h = (np.asarray(ds["y"].values) - b) / d43
     hc = flow.y / d43
     analysed = ds["analysed"].values if "analysed" in ds else None
@@ -78,6 +82,10 @@ def plot_dem_vs_continuum(ds, comparison: dict, *, title: str = "") -> Figure:
         ax.plot(dem, h, "o", ms=3.5, color=COLOURS[0], label="DEM (coarse grained)")
         ax.plot(cont, hc, "-", lw=2, color=PAPER_RED,
                 label=f"continuum, local rheology ({flow.rheology.source.split(' (')[0]})")
+        for k, (label, other) in enumerate((extra or {}).items()):
+            ax.plot(other.velocity if name == "velocity" else other.phi, other.y / d43, "--",
+                    lw=1.5, color=COLOURS[(k + 2) % len(COLOURS)],
+                    label=f"continuum, {label}")
         ax.set_xlabel(xlabel)
         ax.set_ylabel(r"height above the bottom plate $(y - y_b)/D_{43}$")
         ax.set_ylim(min(h.min(), 0.0), max(h.max(), hc.max()))
