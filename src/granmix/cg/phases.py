@@ -1,4 +1,4 @@
-"""Per-phase fields of a mixture: each phase's share of the mixture's fields (docs/cg.md).
+"""Per-phase fields of a mixture: each phase's share of the mixture's fields (docs/phases.md).
 
 For the flowing grains of phase p (SPEC-style definitions of the mixture fields, restricted):
 
