@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from granmix.cg import CoarseGrainer, Grid3D, YGrid
-from granmix.core.frame import Frame, Particles
+from granmix.core.frame import Contacts, Frame, Particles
 
 
 def _with_phases(frame, n_phases, seed):
@@ -61,3 +61,24 @@ def test_one_phase_writes_mixture_fields_only(systems):
     cg = CoarseGrainer(YGrid(frame.box.lo[1], frame.box.hi[1], 10), cutoff=0.008)
     cg.compute(frame)
     assert cg.n_phases == 0 and "phase_phi" not in cg.to_dataset()
+
+
+def test_contact_points_stored_next_to_another_image_give_the_same_fields(systems):
+    # the engine computes a contact point next to its unwrapped x_i and then wraps the
+    # positions it writes: a point can sit a box length away from the written x_i
+    frame = _with_phases(systems.random_packing(n=300, seed=7), 2, 7)
+    c = frame.contacts
+    shifted_point = np.array(c.point)
+    L = frame.box.lengths
+    shifted_point[::3, 0] += L[0]
+    shifted_point[1::3, 2] -= L[2]
+    shifted = Frame(frame.time, frame.box, frame.particles,
+                    Contacts(c.i, c.j, c.force, c.branch, shifted_point), frame.walls)
+    grid = YGrid(frame.box.lo[1], frame.box.hi[1], 16)
+    a = CoarseGrainer(grid, cutoff=0.008).compute(frame)
+    b = CoarseGrainer(grid, cutoff=0.008).compute(shifted)
+    scale = np.max(np.abs(a.contact_stress))
+    np.testing.assert_allclose(b.contact_stress, a.contact_stress, atol=1e-12 * scale)
+    np.testing.assert_allclose(b.phase_fields()["phase_contact_stress"],
+                               a.phase_fields()["phase_contact_stress"], atol=1e-12 * scale)
+    np.testing.assert_allclose(b.boundary_force_density, a.boundary_force_density, atol=1e-12)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from granmix.cg.fields import scatter_sources
-from granmix.cg.sources import Sources, particle_sources
+from granmix.cg.sources import Sources, contact_points, particle_sources
 
 PHASE_META = {
     "phase_rho": {"tail": (), "units": "kg m-3", "long_name": "phase mass density"},
@@ -75,7 +75,7 @@ def contact_share_sources(frame, phase: int) -> Sources:
     pos = np.asarray(part.position)
     c = frame.contacts
     i, j = np.asarray(c.i), np.asarray(c.j)
-    f, b, point = np.asarray(c.force), np.asarray(c.branch), np.asarray(c.point)
+    f, b, point = np.asarray(c.force), np.asarray(c.branch), contact_points(frame)
     xi = pos[i]
     starts, segs, weights = [], [], []
     # side i: force f, centre x_i; side j: force -f, centre x_i + b (the image next to i)

@@ -74,6 +74,32 @@ def particle_sources(frame) -> Sources:
     return Sources(pos, np.zeros_like(pos), w0, w1, w2)
 
 
+def contact_points(frame) -> np.ndarray:
+    """Contact points on the branch next to x_i: ``x_i + alpha b`` (M, 3) [m].
+
+    alpha is the stored point's position along the branch, after bringing the point to the
+    image next to x_i: an engine may store it next to another periodic image of i (granmix's
+    engine computes it before wrapping the positions it writes), which would move a contact's
+    arm by a box length. On the branch, the arms of the two grains add up to the branch.
+    """
+    c = frame.contacts
+    box = frame.box
+    x_i = np.asarray(frame.particles.position)[np.asarray(c.i)]
+    b = np.asarray(c.branch)
+    rel = np.asarray(c.point) - x_i
+    L = np.asarray(box.lengths)
+    if box.periodic[1]:  # Lees-Edwards: the y image is shifted by xy_offset in x
+        k = np.round(rel[:, 1] / L[1])
+        rel[:, 1] -= k * L[1]
+        rel[:, 0] -= k * float(box.xy_offset)
+    for axis in (0, 2):
+        if box.periodic[axis]:
+            rel[:, axis] -= L[axis] * np.round(rel[:, axis] / L[axis])
+    b2 = np.sum(b * b, axis=1)
+    alpha = np.where(b2 > 0, np.sum(rel * b, axis=1) / np.where(b2 > 0, b2, 1.0), 0.5)
+    return x_i + np.clip(alpha, 0.0, 1.0)[:, None] * b
+
+
 def contact_sources(frame) -> tuple[Sources, Sources]:
     """Contact-stress segments (weights: 9 tensor components) and boundary force points (3).
 
@@ -92,7 +118,7 @@ def contact_sources(frame) -> tuple[Sources, Sources]:
     j = np.asarray(c.j)
     f = np.asarray(c.force)
     b = np.asarray(c.branch)
-    point = np.asarray(c.point)
+    point = contact_points(frame)
     fi, fj = frozen[i], frozen[j]
     both = ~fi & ~fj
     # wall contacts: the flowing particle's centre in the image next to the contact point

@@ -39,6 +39,9 @@ def cg(
         if value is not None and err is not None:
             shown += f" +- {err:.2g}"
         typer.echo(f"{k:>6} = {shown}")
+    for ph in summary.get("phases") or []:  # a mixture: each phase's share (docs/phases.md)
+        typer.echo(f"phase {ph['phase']}: concentration {ph['concentration']:.4f}, pressure "
+                   f"share {ph['pressure_share']:.4f}, T {ph['T']:.3g} m^2/s^2")
 
 
 @app.command()
