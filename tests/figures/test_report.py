@@ -106,3 +106,15 @@ def test_report_refuses_bad_folders_in_one_line(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0] and err[0].startswith("error: DIR")
         assert not out.exists()
+
+
+def test_report_refuses_a_calibration_file_it_cannot_use(two_sweeps, tmp_path, capsys):
+    root, _ = two_sweeps
+    bad = tmp_path / "coefficients.toml"
+    bad.write_text('version = "0.0-not-a-calibration"\n')
+    out = tmp_path / "r.html"
+    assert main(["report", str(root / "mono"), "--coefficients", str(bad), "--out",
+                 str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:")
+    assert not out.exists()

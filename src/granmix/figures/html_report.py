@@ -138,7 +138,11 @@ def _parity(sweep: Sweep, k: int) -> str:
         rows.append([H.Cell(H.esc(r.get("job", "")), None), H.cell(I), H.cell(mu),
                      H.cell(m_mod), H.cell(100 * (m_mod - mu) / mu), H.cell(phi),
                      H.cell(p_mod), H.cell(100 * (p_mod - phi) / phi)])
-    return ("<h3>Paper model vs DEM at the measured I</h3>"
+    modes = {r.summary.get("mode") for r in sweep.runs} & {"gravity", "slope"}
+    note = ("<p class=\"warn\">gravity / slope runs: their I, mu and phi are averages over the "
+            "analysed region of a non-uniform flow, not simple-shear points; the laws are "
+            "local (see DEM vs continuum)</p>" if modes else "")
+    return ("<h3>Paper model vs DEM at the measured I</h3>" + note
             + H.table(["run", "I", "mu DEM", "mu model", "mu dev [%]", "phi DEM",
                        "phi model", "phi dev [%]"], rows, table_id=f"parity-{k}"))
 
@@ -265,4 +269,5 @@ def write_report(dirs, out, *, calibration_file=None) -> Path:
     text = build_report(dirs, calibration_file=calibration_file)
     out = Path(out)
     atomic_write_bytes(out, text.encode("utf-8"))
+    out.chmod(0o644)  # a page to share (the atomic writer's temporary file is private)
     return out
