@@ -27,7 +27,8 @@ def two_sweeps(tmp_path_factory):
     bi = Mixture((Phase(2e-3), Phase(5e-3)), (0.5, 0.5))
     t_mono = write_sweep(root / "mono", MONO_PHASES, mono, "mono 5 mm", seed=1,
                          unsteady=("I_03",))
-    t_bi = write_sweep(root / "bi", BI_PHASES, bi, "bidisperse 2-5 mm", seed=2)
+    t_bi = write_sweep(root / "bi", BI_PHASES, bi, "bidisperse 2-5 mm", seed=2,
+                       profiles=False)
     (root / "mono" / "fit.json").write_text(json.dumps(fit_rheology(t_mono)))
     (root / "bi" / "fit.json").write_text(json.dumps(fit_rheology(t_bi)))
     return root, {"mono 5 mm": t_mono, "bidisperse 2-5 mm": t_bi}

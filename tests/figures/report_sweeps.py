@@ -43,8 +43,9 @@ def sheared_frame(seed: int, d=(0.004, 0.006), n=240, V=0.2) -> Frame:
 
 
 def write_sweep(folder: Path, mixture_phases: list[dict], mixture, label: str, *, n=8,
-                seed=0, unsteady=(), fit: dict | None = None) -> "object":
-    """A sweep folder with ``n`` finished runs; returns its results table."""
+                seed=0, unsteady=(), profiles: bool = True) -> "object":
+    """A sweep folder with ``n`` finished runs (the first with profiles.nc when ``profiles``);
+    returns its results table."""
     folder.mkdir(parents=True)
     table = sweep(mixture, label, n=n, I_range=(0.005, 0.5), seed=seed)
     table.insert(0, "job", [f"I_{k:02d}" for k in range(n)])
@@ -73,14 +74,12 @@ def write_sweep(folder: Path, mixture_phases: list[dict], mixture, label: str, *
             summary[c] = {"value": float(row[c]), "stderr": float(row[f"{c}_stderr"]),
                           "block_converged": True}
         (run / "summary.json").write_text(json.dumps(summary))
-    first = runs / table["job"][0]
-    frames = [sheared_frame(s) for s in range(3)]
-    ds, _ = coarse_grain_frames(frames, {"D43": 0.005, "rho_s": 1050.0,
-                                         "geometry": "plane_shear", "gravity": (0, 0, 0)},
-                                n_bins=20, wall_exclusion=1.0)
-    write_netcdf(ds, first / "profiles.nc")
+    if profiles:
+        frames = [sheared_frame(s) for s in range(3)]
+        ds, _ = coarse_grain_frames(frames, {"D43": 0.005, "rho_s": 1050.0,
+                                             "geometry": "plane_shear", "gravity": (0, 0, 0)},
+                                    n_bins=20, wall_exclusion=1.0)
+        write_netcdf(ds, runs / table["job"][0] / "profiles.nc")
     table.to_csv(folder / "results.csv", index=False)
-    if fit is not None:
-        (folder / "fit.json").write_text(json.dumps(fit))
     (folder / "sweep_status.json").write_text(json.dumps({"complete": n, "failed": {}}))
     return table

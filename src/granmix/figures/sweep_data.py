@@ -111,7 +111,7 @@ def _finished_runs(path: Path) -> list[Run]:
     return runs
 
 
-def _results_table(path: Path, runs: list[Run]):
+def _results_table(path: Path):
     import pandas as pd
 
     for name in RESULTS_FILES:
@@ -151,7 +151,7 @@ def run_warnings(run: Run) -> list[str]:
 def load_sweep(path: Path) -> Sweep:
     """Read one sweep folder; refuses one without a finished run."""
     runs = _finished_runs(path)
-    table = _results_table(path, runs)
+    table = _results_table(path)
     if not runs or not len(table):
         raise InputError("DIR", str(path), "a sweep with at least one finished run (runs/*/"
                                            "run.json complete and summary.json; results.csv)")
