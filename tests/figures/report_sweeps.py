@@ -73,6 +73,12 @@ def write_sweep(folder: Path, mixture_phases: list[dict], mixture, label: str, *
         for c in ("I", "mu", "phi", "Theta", "P"):
             summary[c] = {"value": float(row[c]), "stderr": float(row[f"{c}_stderr"]),
                           "block_converged": True}
+        if len(mixture_phases) > 1:  # a mixture: each phase's shares (docs/phases.md)
+            conc = np.array([p["fraction"] for p in mixture_phases]) * (1 + 0.01 * k)
+            conc /= conc.sum()
+            summary["phases"] = [{"phase": p, "concentration": float(c),
+                                  "pressure_share": float(c), "shear_stress_share": float(c),
+                                  "velocity_x": 0.1, "T": 1e-4} for p, c in enumerate(conc)]
         (run / "summary.json").write_text(json.dumps(summary))
     if profiles:
         frames = [sheared_frame(s) for s in range(3)]

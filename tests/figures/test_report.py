@@ -62,6 +62,18 @@ def test_report_tables_hold_the_sweeps_numbers(report):
     assert sorted(p.name for p in out.parent.iterdir()) == ["report.html"]  # nothing beside
 
 
+def test_report_shows_each_phase_share(report, two_sweeps):
+    out, _ = report
+    root, _ = two_sweeps
+    page = Tables()
+    page.feed(out.read_text())
+    rows = page.tables["phases-1"]  # the bidisperse sweep
+    run = json.loads((root / "bi" / "runs" / "I_02" / "summary.json").read_text())
+    shown = [r for r in rows if r[0][0] == "I_02"]
+    assert [float(r[2][1]) for r in shown] == [p["concentration"] for p in run["phases"]]
+    assert "phases-0" not in page.tables  # one phase: no shares
+
+
 def test_report_shows_fits_beside_the_paper_and_the_warnings(report, two_sweeps):
     out, _ = report
     root, _ = two_sweeps

@@ -97,6 +97,22 @@ def _results(sweep: Sweep, k: int) -> str:
             + H.table(headers, rows, table_id=f"results-{k}"))
 
 
+def _phase_shares(sweep: Sweep, k: int) -> str:
+    """Each phase's concentration and stress shares of the runs of a mixture (docs/phases.md)."""
+    rows = []
+    for run in sweep.runs:
+        for ph in run.summary.get("phases") or []:
+            rows.append([H.Cell(H.esc(run.name)), H.cell(ph.get("phase")),
+                         H.cell(ph.get("concentration")), H.cell(ph.get("pressure_share")),
+                         H.cell(ph.get("shear_stress_share")), H.cell(ph.get("velocity_x")),
+                         H.cell(ph.get("T"))])
+    if not rows:
+        return ""
+    return ("<h3>Phase shares (analysed region)</h3>"
+            + H.table(["run", "phase", "concentration", "pressure share", "shear-stress share",
+                       "V_x [m/s]", "T [m2/s2]"], rows, table_id=f"phases-{k}"))
+
+
 def _params_table(sweep: Sweep, k: int, calibration=None) -> str:
     paper = None
     if sweep.mixture is not None:
@@ -250,7 +266,7 @@ def build_report(dirs, *, calibration_file=None) -> str:
                     "enough snapshots, block errors converged</div>")]
     for k, s in enumerate(sweeps):
         body.append(f"<h2 id=\"sweep-{k}\">{H.esc(s.label)}</h2><p>{H.esc(s.path)}</p>"
-                    + _what_was_run(s) + _results(s, k)
+                    + _what_was_run(s) + _results(s, k) + _phase_shares(s, k)
                     + _params_table(s, k, calibration.get(s.label)) + _parity(s, k))
     body.append(_continuum(sweeps))
     body.append(_sweep_figures(sweeps))
