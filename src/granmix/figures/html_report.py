@@ -56,7 +56,8 @@ def _what_was_run(sweep: Sweep) -> str:
                  f"{cell.get('bed_height')} x {cell.get('length_z')} D43 (x, y, z), gravity "
                  f"{gravity}" + (f" at {cell.get('slope_angle')} deg" if gravity == "slope"
                                  else "")),
-        ("state points", f"P = {H.fmt(info.get('pressure'))} Pa; {len(points)} points of "
+        ("state points", f"P = {H.fmt(info.get('pressure'))} Pa; {len(points)} "
+                         f"point{'' if len(points) == 1 else 's'} of "
                          f"{kind}: {', '.join(H.fmt(v, 3) for v in points)}"),
         ("runs", f"{len(sweep.runs)} finished"
                  + (f", {len((sweep.status or {}).get('failed') or {})} failed"
