@@ -39,6 +39,9 @@ def cg(
         if value is not None and err is not None:
             shown += f" +- {err:.2g}"
         typer.echo(f"{k:>6} = {shown}")
+    for ph in summary.get("phases") or []:  # a mixture: each phase's share (docs/phases.md)
+        typer.echo(f"phase {ph['phase']}: concentration {ph['concentration']:.4f}, pressure "
+                   f"share {ph['pressure_share']:.4f}, T {ph['T']:.3g} m^2/s^2")
 
 
 @app.command()
@@ -57,14 +60,16 @@ def fit(
 
 @app.command()
 def figures(
-    sweep_dirs: list[Path] = typer.Argument(..., help="One or several sweep folders."),
+    sweep_dirs: list[Path] = typer.Argument(
+        ..., help="One or several sweep folders, or one run folder."),
     out: Path = typer.Option(None, "--out", "-o", help="Figure folder (default: DIR/figures)."),
     coefficients: Path = typer.Option(None, "--coefficients", "-c",
                                       help="A calibration file: its curves beside the paper's "
                                            "(campaign folders; default DIR/coefficients.toml "
                                            "when present)."),
 ):
-    """Draw mu(I), phi(I), parity and scaling figures (PNG and PDF).
+    """Draw mu(I), phi(I), parity and scaling figures of sweeps (PNG and PDF), the profiles of
+    one run, or a campaign's figures.
 
     A campaign folder (campaign.parquet) gets the campaign figures: per family, parity, both
     scalings, with the paper's and the calibrated curves (docs/calibration.md)."""
@@ -80,6 +85,12 @@ def figures(
     import pandas as pd
 
     from granmix.figures import write_figures
+    from granmix.figures.profiles import write_run_figures
+
+    if len(sweep_dirs) == 1 and (sweep_dirs[0] / "profiles.nc").is_file():
+        for p in write_run_figures(sweep_dirs[0], out):
+            typer.echo(str(p))
+        return
 
     tables, fits = [], {}
     for d in sweep_dirs:

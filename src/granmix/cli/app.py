@@ -41,7 +41,7 @@ def _register():
     # Sub-command modules register themselves on ``app`` when imported.
     import granmix.cli.calibrate  # noqa: F401
     import granmix.cli.campaign  # noqa: F401
-    from granmix.cli import analysis, bench, predict, run, sweep  # noqa: F401
+    from granmix.cli import analysis, bench, flow, predict, report, run, sweep  # noqa: F401
 
 
 # Options that take several values after one flag (``--I 1e-3 1e-2 0.1``). Click options
