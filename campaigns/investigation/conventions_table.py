@@ -46,11 +46,12 @@ def paper_theta(I, params, law: str) -> float:
     return float((f / mu) ** (1.0 / SCALING_EXPONENT))
 
 
-def analyse_run(run_dir: Path, sweep: str) -> tuple[list[dict], dict]:
+def analyse_run(run_dir: Path, sweep: str, cutoff: float = 2.0,
+                cells: float = 2.0) -> tuple[list[dict], dict]:
     t0 = time.monotonic()
     with open_snapshots(run_dir / "snapshots.h5") as reader:
         attrs = dict(reader.attrs)
-        series = frame_series(iter(reader), attrs)
+        series = frame_series(iter(reader), attrs, cutoff_d43=cutoff, cells_per_d43=cells)
     phases = attrs["config"]["mixture"]["phase"]
     mu_p = float(phases[0]["friction"])
     mew_r = float(attrs["config"].get("engine", {}).get("contact", {}).get("mew_r", 0.0))
@@ -59,7 +60,7 @@ def analyse_run(run_dir: Path, sweep: str) -> tuple[list[dict], dict]:
     rows = convention_rows(series, attrs)
     phi = float(series["phi"].mean())
     base = {"sweep": sweep, "job": run_dir.name, "mu_p": mu_p, "mew_r": mew_r,
-            "backend": backend}
+            "backend": backend, "cutoff_D43": cutoff, "cells_per_D43": cells}
     out = []
     for r in rows:
         I = r["I"]
@@ -87,23 +88,31 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("sweeps", nargs="+", type=Path)
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--cutoff", type=float, default=2.0, help="Lucy cutoff [D43] (paper: 2)")
+    ap.add_argument("--cells", type=float, default=2.0, help="3D grid cells per D43")
+    ap.add_argument("--tag", default="", help="suffix of the output file names")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    t_start = time.monotonic()
     rows, runs = [], []
     for sweep in args.sweeps:
         for run_dir in sorted((sweep / "runs").glob("*")):
             if not (run_dir / "snapshots.h5").exists():
                 continue
-            r, run = analyse_run(run_dir, sweep.name)
+            r, run = analyse_run(run_dir, sweep.name, args.cutoff, args.cells)
             rows += r
             runs.append(run)
             print(f"{sweep.name}/{run_dir.name}: I {run['I']:.4g} mu {run['mu']:.4f} "
                   f"(paper {run['mu_paper']:.4f}) phi {run['phi']:.4f} "
                   f"({run['analysis_wall_s']:.0f} s)", flush=True)
-    pd.DataFrame(rows).to_csv(args.out / "conventions.csv", index=False, float_format="%.6g")
-    pd.DataFrame(runs).to_csv(args.out / "runs.csv", index=False, float_format="%.6g")
-    (args.out / "command.json").write_text(json.dumps(
-        {"sweeps": [str(s) for s in args.sweeps], "out": str(args.out)}, indent=1) + "\n")
+    tag = f"_{args.tag}" if args.tag else ""
+    pd.DataFrame(rows).to_csv(args.out / f"conventions{tag}.csv", index=False,
+                              float_format="%.6g")
+    pd.DataFrame(runs).to_csv(args.out / f"runs{tag}.csv", index=False, float_format="%.6g")
+    (args.out / f"command{tag}.json").write_text(json.dumps(
+        {"command": "conventions_table.py " + " ".join(str(s) for s in args.sweeps)
+         + f" --out {args.out} --cutoff {args.cutoff} --cells {args.cells} --tag {args.tag}",
+         "analysis_wall_s": time.monotonic() - t_start}, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granmix.core.frame import Box, Frame, Particles
+from granmix.core.frame import Box, Contacts, Frame, Particles
 from granmix.rheology import conventions as cv
 from granmix.rheology.convention_study import convention_rows, frame_series
 from granmix.rheology.measures import friction_2d, friction_3d
@@ -115,3 +115,40 @@ def test_kernel_shear_enters_the_slab_and_local_temperatures_but_not_the_affine_
     assert rows["T_tr3/P_tr3 slab"]["value"] == pytest.approx(1 / phi, rel=1e-9)
     expected_aff = 3.0 / (3.0 + kernel_term) / phi
     assert rows["T_tr3/P_tr3 affine"]["value"] == pytest.approx(expected_aff, rel=0.04)
+
+
+def _random_contacts_frame(seed=4, n=150):
+    """Grains at rest in a Lees-Edwards box with random pair forces (not a physical state)."""
+    rng = np.random.default_rng(seed)
+    L = np.array([6.0, 6.0, 6.0]) * D
+    offset = 0.37 * D
+    box = Box((0, 0, 0), L, periodic=(True, True, True), xy_offset=offset, shear_velocity=0.0)
+    pos = rng.uniform(0, 1, (n, 3)) * L
+    d = pos[None] - pos[:, None]
+    wrap_y = np.round(d[..., 1] / L[1])
+    d[..., 0] -= wrap_y * offset
+    d -= L * np.round(d / L)
+    i, j = np.nonzero(np.triu(np.linalg.norm(d, axis=-1) < 1.2 * D, 1))
+    b = d[i, j]
+    f = rng.normal(size=(len(i), 3))
+    r = np.full(n, D / 2)
+    mass = np.full(n, 1000.0 * np.pi / 6 * D**3)
+    parts = Particles(np.arange(n), np.zeros(n, np.int32), r, mass, pos, np.zeros((n, 3)),
+                      np.zeros((n, 3)), np.zeros(n, bool))
+    return Frame(0.0, box, parts, Contacts(i, j, f, b, pos[i] + 0.5 * b))
+
+
+def test_point_averaged_local_stress_is_the_virial_and_local_mean_norm_exceeds_it():
+    # the 3D grid over one Lees-Edwards period samples each kernel line integral (which
+    # integrates to 1) by a midpoint rule: the point mean of sigma^c is the virial
+    frame = _random_contacts_frame()
+    c = frame.contacts
+    virial = -(c.force[:, :, None] * c.branch[:, None, :]).sum(0) / frame.box.volume
+    series = frame_series([frame], {"D43": D, "rho_s": 1000.0}, cells_per_d43=2.0)
+    # midpoint rule, 8 points per kernel width of a smooth kernel: 1e-3 of the largest
+    # component covers the measured error (2e-5 to 5e-5 over 3 seeds; the slab 1e-8)
+    np.testing.assert_allclose(series["local_sig"][0], virial, rtol=0,
+                               atol=1e-3 * np.abs(virial).max())
+    np.testing.assert_allclose(series["con"][0], virial, rtol=0, atol=1e-6 * np.abs(virial).max())
+    # |sigma^D| is convex: the mean of the local norms is at least the norm of the mean
+    assert series["local_dev_dev_2d"][0] >= cv.deviator_2d(series["local_sig"][0])
