@@ -3,8 +3,9 @@
 The commands come from README.md itself, so a changed option or a new row cannot drift from what
 works. Only the sizes are the test's: the example config is shrunk after ``run --example`` wrote
 it (a 4 x 4 x 6 D43 cell, short windows), and the sweep config the tour assumes (``s.toml``) is
-that config in a small Lees-Edwards box with five inertial numbers. ``granmix demo`` (a few
-minutes of DEM) runs as written in the slow suite.
+that config in a small Lees-Edwards box with five inertial numbers; the folder the tour's
+``campaign`` row names (``campaigns/paper``, relative to the working folder) holds that one sweep.
+``granmix demo`` (a few minutes of DEM) runs as written in the slow suite.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ README = Path(__file__).resolve().parents[2] / "README.md"
 CLI = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
        "sys.exit(main(sys.argv[1:]))"]
 # What the test prepares or runs elsewhere, by sub-command: a new tour row must be added here.
-KNOWN = {"predict", "run", "cg", "sweep", "fit", "figures", "demo", "--version"}
+KNOWN = {"predict", "run", "cg", "sweep", "fit", "figures", "campaign", "calibrate", "report",
+         "flow", "demo", "--version"}
 
 
 def tour_commands() -> list[str]:
@@ -47,6 +49,9 @@ def _shrink_run_config(path: Path) -> None:
                  state={"pressure": 2000.0},
                  sweep={"inertial_numbers": [0.02, 0.05, 0.1, 0.2, 0.5], "label": "tour"})
     (path.parent / "s.toml").write_text(tomli_w.dumps(sweep))
+    campaign = path.parent / "campaigns" / "paper"
+    campaign.mkdir(parents=True)
+    (campaign / "mono_5mm.toml").write_text(tomli_w.dumps(sweep))
 
 
 def _run(command: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -80,10 +85,12 @@ def test_every_tour_command_runs_as_written(tmp_path):
             _shrink_run_config(tmp_path / "c.toml")
         if sub == "predict":
             assert "mu1 =" in r.stdout and "0.01" in r.stdout
-    assert {"predict", "run", "cg", "sweep", "fit", "figures", "--version"} <= set(ran)
+    assert KNOWN - {"demo"} <= set(ran)
     assert (tmp_path / "r" / "summary.json").is_file()
     assert (tmp_path / "d" / "fit.json").is_file()
     assert any((tmp_path / "d").rglob("*.png"))
+    assert (tmp_path / "c" / "coefficients.toml").is_file()
+    assert (tmp_path / "report.html").is_file()
 
 
 @pytest.mark.slow
