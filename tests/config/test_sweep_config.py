@@ -14,7 +14,35 @@ def test_log_range_and_names():
     got = [c.state.inertial_number for _, c in jobs]
     np.testing.assert_allclose(got, np.geomspace(0.01, 0.5, 5))
     names = [n for n, _ in jobs]
-    assert len(set(names)) == 5 and names[0].startswith("00_I0.01_")
+    assert len(set(names)) == 5 and names[0].startswith("I0.01_")
+
+
+def _names(values, **base):
+    return [n for n, _ in SweepConfig.from_dict({"sweep": {"inertial_numbers": values},
+                                                  "state": {}, **base}).run_configs()]
+
+
+def test_a_job_is_named_by_its_point_and_config_not_its_position():
+    three = _names([0.1, 0.2, 0.3])
+    # reordered, one inserted in front: the old points keep their names (their folders)
+    assert _names([0.3, 0.05, 0.1, 0.2]) == [three[2], _names([0.05])[0], three[0], three[1]]
+    # the checkpoint cadence is not part of what a job computes: same names
+    assert _names([0.1, 0.2, 0.3], checkpoint={"every_steps": 777}) == three
+    # the physics is: new names
+    assert set(_names([0.1, 0.2, 0.3], seed=99)).isdisjoint(three)
+
+
+def test_a_state_point_given_twice_is_refused_by_name():
+    with pytest.raises(ConfigFileError) as info:
+        SweepConfig.from_dict({"sweep": {"inertial_numbers": [0.1, 0.2, 0.1]}})
+    assert str(info.value).count("\n") == 0
+    assert "sweep.inertial_numbers: 0.1 appears twice" in str(info.value)
+
+
+def test_a_sweep_config_without_its_sweep_table_says_so():
+    with pytest.raises(ConfigFileError) as info:
+        SweepConfig.from_dict({"state": {"inertial_number": 0.1}}, "c.toml")
+    assert str(info.value).startswith("c.toml: sweep: missing [sweep] table")
 
 
 def test_names_change_when_the_physics_changes():

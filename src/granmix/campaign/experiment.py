@@ -334,8 +334,10 @@ class _Checkpointer:
         return path
 
 
-def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out: Path) -> None:
-    """Step the protocol to its end: checkpoints when due; on a signal, one and stop."""
+def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out: Path,
+             stop_request=None) -> None:
+    """Step the protocol to its end: checkpoints when due; on a signal (or when
+    ``stop_request()`` returns a signal number: a sweep's stop request), one and stop."""
     attrs = run.cell.snapshot_attrs(run.cfg)
 
     def open_writer(mode):
@@ -343,11 +345,13 @@ def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out:
 
     def pause():
         """A safe point (between steps, or between the segments of a chunk)."""
-        if stop.signum is not None:
+        signum = stop.signum if stop.signum is not None or stop_request is None \
+            else stop_request()
+        if signum is not None:
             path = checkpointer.write()
             run.close_writer()
-            name = signal.Signals(stop.signum).name
-            raise RunInterrupted(stop.signum, (
+            name = signal.Signals(signum).name
+            raise RunInterrupted(signum, (
                 f"{name}: stopped at step {run.sim.step_count} ({run.phase}) after writing "
                 f"{path}; continue with: granmix run CONFIG --out {out} --resume"))
         if checkpointer.schedule.due(run.sim.step_count):
@@ -365,14 +369,15 @@ def _execute(run: ShearRun, checkpointer: _Checkpointer, stop: StopSignals, out:
 
 def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None = None,
                    force: bool = False, resume: bool = False, quiet: bool = False,
-                   handle_signals: bool = True) -> dict:
+                   handle_signals: bool = True, stop_request=None) -> dict:
     """Run one experiment into ``out`` (snapshots.h5, run.json); returns run.json's content.
 
     Checkpoints go to ``out/checkpoints`` (``cfg.checkpoint``); ``resume=True`` continues from
     the newest valid one (bit-identical snapshots for the same thread count). With
     ``handle_signals`` (main thread only), SIGINT/SIGTERM write a checkpoint at the next safe
     point (at most SEGMENT_STEPS steps away), close the snapshot file and raise
-    :class:`RunInterrupted`. The checkpoints are
+    :class:`RunInterrupted`; so does a ``stop_request()`` that returns a signal number. The
+    checkpoints are
     deleted once run.json (written last, atomically) marks the run complete.
     """
     if cfg.engine.backend == "lammps":
@@ -388,20 +393,21 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
     with StopSignals(handle_signals) as stop:  # a signal while building stops at step 0
         cell = (build_bulk_cell(cfg, threads=threads) if cfg.cell.kind == "lees_edwards"
                 else build_cell(cfg, threads=threads))
-        progress = RunProgress(quiet=quiet)
+        progress = RunProgress(quiet=quiet, log=out / "run.log", plan=cfg.resolved())
         run = ShearRun(cfg, cell, progress)
         (out / "run.json").unlink(missing_ok=True)
         if resume:
             sequence = resume_run(run, cfg.resolved(), out / CHECKPOINTS, out / SNAPSHOTS,
                                   threads)
+            resumed_from = run.sim.step_count
         else:
             shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
             (out / SNAPSHOTS).unlink(missing_ok=True)
-            sequence = 0
+            sequence, resumed_from = 0, None
         checkpointer = _Checkpointer(cfg, out, run, sequence)
         try:
             with progress:
-                _execute(run, checkpointer, stop, out)
+                _execute(run, checkpointer, stop, out, stop_request)
         finally:
             run.close_writer()
     sampled = run.sampled()
@@ -414,6 +420,7 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
         "seed": cfg.seed,
         "wall_time": checkpointer.elapsed(),
         "restarts": run.restarts,
+        "resumed_from_step": resumed_from,  # of this session (None: it ran from step 0)
         "steady": run.steady,
         "steady_time": run.steady_time,
         "steady_strain": run.steady_strain,

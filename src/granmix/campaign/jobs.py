@@ -3,8 +3,9 @@
 A job folder holds ``config.json`` (the resolved run config), ``snapshots.h5`` and ``run.json``
 (written by the run, ``run.json`` last and atomically, with ``"complete": true``), then
 ``profiles.nc`` and ``summary.json`` from coarse graining. A job is *complete* only when all of
-them are present and readable and its config hash matches; anything else is rerun from scratch,
-so an interrupted sweep loses at most the runs that were in flight.
+them are present and readable and its config hash matches. An unfinished job whose folder holds
+checkpoints of the same config continues from the newest valid one (run.json then records
+``resumed_from_step``); anything else is rerun from scratch.
 """
 
 from __future__ import annotations
@@ -14,7 +15,11 @@ import shutil
 from pathlib import Path
 from typing import Literal
 
-from granmix.campaign.checkpoint import comparable_config
+from granmix.campaign.checkpoint import FOLDER as CHECKPOINTS
+from granmix.campaign.checkpoint import checkpoint_paths, comparable_config
+from granmix.campaign.interrupt import StopRequest
+from granmix.campaign.progress import log_run_summary
+from granmix.rheology.quality import run_warnings
 from granmix.snapshots import open_snapshots
 from granmix.snapshots.atomic import atomic_write_json
 
@@ -66,26 +71,75 @@ def results_row(job_dir: Path) -> dict:
         entry = summary.get(k, {})
         row[k] = entry.get("value")
         row[f"{k}_stderr"] = entry.get("stderr")
+    row["warnings"] = "; ".join(run_warnings(row))
     return row
 
 
-def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1) -> dict:
+def resumable(job_dir: Path, config: dict) -> bool:
+    """Whether an unfinished job folder holds checkpoints of this config (see
+    :func:`granmix.campaign.checkpoint.comparable_config`: the cadence may differ)."""
+    stored = _read_json(job_dir / "config.json")
+    return (stored is not None and comparable_config(stored) == comparable_config(config)
+            and bool(checkpoint_paths(job_dir / CHECKPOINTS)))
+
+
+def _checkpoint_step(job_dir: Path) -> int | None:
+    """Time step of the newest checkpoint in a job folder (None if there is none)."""
+    import h5py
+
+    found = checkpoint_paths(job_dir / CHECKPOINTS)
+    if not found:
+        return None
+    with h5py.File(found[-1][1], "r") as fh:
+        return int(fh["engine"].attrs["step_count"])
+
+
+def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1,
+                stop_file: str | None = None) -> dict:
     """Run one job to completion (DEM run, then coarse graining) unless already complete.
 
     Executed in worker processes (local pool or Dask): takes and returns plain data only.
+    An unfinished job with checkpoints of this config resumes from the newest valid one. With
+    ``stop_file`` (the sweep's :class:`~granmix.campaign.interrupt.StopRequest`), a stop asked
+    for makes the run checkpoint at its next safe point and return
+    ``{"job", "interrupted": signal number, "step": step saved}`` instead of a results row.
     """
+    from granmix.campaign.checkpoint import RunInterrupted
     from granmix.campaign.experiment import run_experiment
     from granmix.config.run import RunConfig
+    from granmix.core.errors import InputError
     from granmix.rheology.measures import coarse_grain_run
 
     path = Path(job_dir)
+    stop = StopRequest(stop_file) if stop_file else None
     if job_status(path, config) == "complete":
         return results_row(path)
+    if stop is not None and stop() is not None:
+        return {"job": path.name, "interrupted": stop(), "step": _checkpoint_step(path)}
+    resume = resumable(path, config)
+    if not resume:
+        _start_afresh(path, config)
+    cfg = RunConfig.model_validate(config)
+    run = dict(label=label, threads=threads, quiet=True, handle_signals=False,
+               stop_request=stop)
+    try:
+        try:
+            run_experiment(cfg, path, resume=resume, **run)
+        except InputError:
+            if not resume:
+                raise
+            _start_afresh(path, config)  # no usable checkpoint after all: from step 0
+            run_experiment(cfg, path, **run)
+    except RunInterrupted as exc:
+        return {"job": path.name, "interrupted": exc.signum, "step": _checkpoint_step(path)}
+    coarse_grain_run(path)
+    row = results_row(path)
+    log_run_summary(path / "run.log", _read_json(path / "run.json") or {}, run_warnings(row))
+    return row
+
+
+def _start_afresh(path: Path, config: dict) -> None:
     if path.exists():
         shutil.rmtree(path)
     path.mkdir(parents=True)
     atomic_write_json(path / "config.json", config)
-    cfg = RunConfig.model_validate(config)
-    run_experiment(cfg, path, label=label, threads=threads, quiet=True)
-    coarse_grain_run(path)
-    return results_row(path)

@@ -1,9 +1,14 @@
 """Run a sweep: every state point in its own job folder, in parallel, resumable.
 
 The executor is any ``concurrent.futures.Executor``: a local process pool by default (one numba
-thread per worker), or a Dask cluster's ``Client.get_executor()``. Re-running the same sweep
-skips jobs that are complete and valid (:func:`granmix.campaign.jobs.job_status`) and reruns the
-rest; the results table is rewritten atomically after every finished job.
+thread per worker), or a Dask cluster's ``Client.get_executor()``. Job folders are named by
+content (``runs/I0.1_<config hash>``, see :meth:`granmix.config.sweep.SweepConfig.run_configs`):
+re-running a sweep skips the jobs that are complete and valid
+(:func:`granmix.campaign.jobs.job_status`), resumes unfinished ones from their checkpoints and
+runs the new ones; folders of points no longer in the sweep are reported as stale and left
+alone. The results table is rewritten atomically after every finished job; ``sweep.log``
+records every job's start, end, warnings and time. SIGINT / SIGTERM stop the sweep cleanly
+(:mod:`granmix.campaign.interrupt`).
 """
 
 from __future__ import annotations
@@ -16,14 +21,23 @@ from multiprocessing import get_context
 from pathlib import Path
 
 import pandas as pd
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from granmix.campaign.interrupt import (
+    STOP_FILE,
+    ParentSignals,
+    StopRequest,
+    SweepInterrupted,
+    ignore_stop_signals,
+)
 from granmix.campaign.jobs import execute_job, job_status, results_row
+from granmix.campaign.progress import SweepProgress
 from granmix.config.sweep import SweepConfig
 from granmix.core.errors import GranmixError
 from granmix.snapshots.atomic import atomic_write_bytes, atomic_write_json, ensure_writable_dir
 
 RUNS = "runs"
+POLL_SECONDS = 0.5  # how often the parent looks for a signal while jobs run
+KILL_WAIT_SECONDS = 10.0  # for killed workers to be reaped
 
 
 @contextmanager
@@ -43,13 +57,25 @@ def _single_threaded_children():
 
 
 def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
-    """A process pool of ``workers`` (default: the number of cores), spawned fresh."""
+    """A process pool of ``workers`` (default: the number of cores), spawned fresh; the workers
+    ignore SIGINT / SIGTERM (the parent stops them through the stop request)."""
     workers = workers or os.cpu_count() or 1
     with _single_threaded_children():
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                                   initializer=ignore_stop_signals)
         # Start the workers now, while the single-thread environment is in place.
         list(pool.map(int, range(workers)))
     return pool
+
+
+def _kill_workers(pool: ProcessPoolExecutor) -> None:
+    """Second signal: kill the pool's worker processes and reap them (``_processes`` is the
+    pool's own table of them: the only handle ProcessPoolExecutor has)."""
+    procs = list(getattr(pool, "_processes", {}).values())
+    for p in procs:
+        p.kill()
+    for p in procs:
+        p.join(KILL_WAIT_SECONDS)
 
 
 def write_results(out_dir: Path, rows: list[dict]) -> pd.DataFrame:
@@ -72,6 +98,28 @@ def plan(sweep: SweepConfig, out_dir: Path) -> list[tuple[Path, dict, str]]:
     return jobs
 
 
+def stale_folders(out_dir: Path, jobs) -> list[str]:
+    """Job folders under ``runs/`` that belong to no point of this sweep (an edited list, an
+    edited config): reported, never read into the results, never deleted."""
+    runs = Path(out_dir) / RUNS
+    names = {p.name for p, _, _ in jobs}
+    return sorted(p.name for p in runs.iterdir() if p.is_dir() and p.name not in names) \
+        if runs.is_dir() else []
+
+
+def _stop_message(signum: int, interrupted: dict[str, int | None], at_once: bool) -> str:
+    import signal
+
+    name = signal.Signals(signum).name
+    head = (f"{name} twice: stopped at once (workers killed); every checkpoint written "
+            "before is intact" if at_once else f"{name}: the sweep stopped cleanly")
+    lines = [head]
+    for job, step in sorted(interrupted.items()):
+        lines.append(f"  {job}: " + (f"checkpoint at step {step}" if step is not None
+                                     else "not started"))
+    return "\n".join(lines)
+
+
 def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
               executor: Executor | None = None, quiet: bool = False,
               max_retries: int = 1) -> pd.DataFrame:
@@ -82,50 +130,104 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
     workers : local pool size (default: number of cores); ignored when ``executor`` is given
     executor : any concurrent.futures executor (e.g. ``dask.distributed.Client.get_executor()``)
     max_retries : reruns of a job whose worker died or raised, before the sweep reports it
+
+    Raises
+    ------
+    SweepInterrupted
+        SIGINT / SIGTERM arrived (see :mod:`granmix.campaign.interrupt`); the table of the jobs
+        finished so far is written.
     """
     out_dir = ensure_writable_dir(Path(out_dir))
     (out_dir / RUNS).mkdir(exist_ok=True)
     atomic_write_json(out_dir / "sweep.json", sweep.model_dump(mode="json"))
     jobs = plan(sweep, out_dir)
+    stop = StopRequest(out_dir / STOP_FILE)
+    stop.clear()  # of an earlier session killed before it could remove it
     rows = {p.name: results_row(p) for p, _, s in jobs if s == "complete"}
     todo = [(p, c) for p, c, s in jobs if s != "complete"]
     label = sweep.sweep.label
-    own = executor is None and bool(todo)
-    pool = local_executor(workers) if own else executor
-    n_slots = workers or os.cpu_count() or 1
+    n_slots = (workers or os.cpu_count() or 1) if executor is None else len(todo) or 1
     failures: dict[str, str] = {}
+    interrupted: dict[str, int | None] = {}
     start = time.monotonic()
-    try:
-        with Progress(TextColumn("[bold]sweep[/] {task.description}"), BarColumn(),
-                      TextColumn("{task.completed}/{task.total} done"),
-                      TimeElapsedColumn(), TimeRemainingColumn(), disable=quiet) as progress:
-            task = progress.add_task(f"{min(len(todo), n_slots)} running, {len(todo)} left",
-                                     total=len(jobs), completed=len(rows))
+    progress = SweepProgress(len(jobs), len(rows), n_slots, quiet=quiet,
+                             log=out_dir / "sweep.log")
+    stale = stale_folders(out_dir, jobs)
+    at_once = False
+    with ParentSignals() as signals, progress:
+        progress.log(f"sweep {label!r}: {len(jobs)} points, {len(rows)} complete, "
+                     f"{len(todo)} to run")
+        for name in stale:
+            progress.note(f"stale: {RUNS}/{name} is no point of this sweep (left as it is, "
+                          "not in the results)")
+        own = executor is None and bool(todo)
+        pool = local_executor(workers) if own else executor
+        try:
             attempts = {p.name: 0 for p, _ in todo}
-            pending = {pool.submit(execute_job, str(p), c, label): (p, c) for p, c in todo}
+
+            def submit(path, cfg):
+                progress.log(f"start {path.name}")
+                return pool.submit(execute_job, str(path), cfg, label, 1, str(stop.path))
+
+            pending = {submit(p, c): (p, c, time.monotonic()) for p, c in todo}
             while pending:
-                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                done, _ = wait(list(pending), timeout=POLL_SECONDS,
+                               return_when=FIRST_COMPLETED)
+                if signals.signum is not None and stop() is None:
+                    stop.request(signals.signum)
+                    progress.note("stopping: every running job checkpoints at its next safe "
+                                  "point")
+                    for fut in list(pending):
+                        if fut.cancel():
+                            interrupted[pending.pop(fut)[0].name] = None
                 for fut in done:
-                    path, cfg = pending.pop(fut)
+                    if fut not in pending:
+                        continue
+                    path, cfg, t0 = pending.pop(fut)
                     try:
-                        rows[path.name] = fut.result()
+                        row = fut.result()
                     except Exception as exc:  # a dead worker or a failed run: retry it
                         attempts[path.name] += 1
-                        if attempts[path.name] <= max_retries:
-                            pending[pool.submit(execute_job, str(path), cfg, label)] = (path, cfg)
+                        why = f"{type(exc).__name__}: {exc}"
+                        progress.log(f"failed {path.name} (attempt {attempts[path.name]}): "
+                                     f"{why}")
+                        if attempts[path.name] <= max_retries and stop() is None:
+                            pending[submit(path, cfg)] = (path, cfg, time.monotonic())
                         else:
-                            failures[path.name] = f"{type(exc).__name__}: {exc}"
+                            failures[path.name] = why
                         continue
+                    if "interrupted" in row:
+                        interrupted[path.name] = row.get("step")
+                        progress.log(f"interrupted {path.name} at step {row.get('step')}")
+                        continue
+                    rows[path.name] = row
+                    took = time.monotonic() - t0
+                    warn = f"; WARNING: {row['warnings']}" if row.get("warnings") else ""
+                    progress.note(f"done {path.name} in {took:.0f} s{warn}")
                     write_results(out_dir, list(rows.values()))
-                progress.update(task, completed=len(rows),
-                                description=f"{min(len(pending), n_slots)} running, "
-                                            f"{len(pending)} left")
-    finally:
-        if own:
-            pool.shutdown(wait=True, cancel_futures=True)
+                progress.update(len(rows), min(len(pending), n_slots), len(pending))
+        except KeyboardInterrupt:  # a second signal: stop at once
+            at_once = True
+            if own:
+                _kill_workers(pool)
+            interrupted.update({p.name: None for p, _, _ in pending.values()
+                                if p.name not in interrupted})
+        finally:
+            if own:
+                pool.shutdown(wait=not at_once, cancel_futures=True)
+    stop.clear()
     table = write_results(out_dir, list(rows.values()))
+    wall = time.monotonic() - start
     atomic_write_json(out_dir / "sweep_status.json", {
-        "complete": len(rows), "failed": failures, "wall_seconds": time.monotonic() - start})
+        "complete": len(rows), "failed": failures, "wall_seconds": wall, "stale": stale,
+        "interrupted": interrupted if signals.signum is not None else {},
+        "warnings": {r["job"]: r["warnings"] for r in rows.values() if r.get("warnings")}})
+    progress.log(f"sweep ended after {wall:.1f} s: {len(rows)}/{len(jobs)} complete, "
+                 f"{len(failures)} failed, {len(interrupted)} interrupted")
+    if signals.signum is not None:
+        message = _stop_message(signals.signum, interrupted, at_once)
+        progress.log(message.replace("\n", " |"))
+        raise SweepInterrupted(signals.signum, message, at_once=at_once)
     if failures:
         lines = [f"{name}: {why}" for name, why in failures.items()]
         raise GranmixError("sweep: these runs failed (rerun the same command to retry them):\n"

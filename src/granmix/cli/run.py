@@ -44,6 +44,12 @@ def run(
         if mpi < 1:
             raise InputError("--mpi", mpi, "an integer >= 1")
         cfg.engine.mpi = mpi
+    if force and resume:
+        raise InputError("--force", True, "either --force (start over) or --resume, not both")
+    if force:
+        from granmix.campaign.outputs import discard_run_outputs
+
+        discard_run_outputs(out)  # all of the old run, before anything new is written
     try:
         info = run_experiment(cfg, out, force=force, resume=resume, threads=threads,
                               quiet=quiet)
@@ -58,6 +64,13 @@ def run(
                    f"written before is intact: granmix run {config} --out {out} --resume",
                    err=True)
         raise SystemExit(130) from None
+    from granmix.campaign.progress import log_run_summary
+    from granmix.rheology.quality import run_warnings
+
+    warnings = run_warnings(info)  # measured I is known after coarse graining only
+    log_run_summary(Path(out) / "run.log", info, warnings)
+    for w in warnings:
+        typer.echo(f"warning: {w}", err=True)
     if not quiet:
         typer.echo(f"wrote {Path(out) / 'snapshots.h5'} ({info['n_snapshots']} snapshots) and "
                    f"{Path(out) / 'run.json'}; pressure error {info['pressure_error']:.2%}, "

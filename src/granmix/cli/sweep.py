@@ -17,19 +17,43 @@ def sweep(
     dask: str = typer.Option(None, "--dask", help="tcp://HOST:PORT or local:N (Dask cluster)."),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
 ):
-    """Run a sweep of state points in parallel (resumable), then coarse-grain each run."""
+    """Run a sweep of state points in parallel (resumable), then coarse-grain each run.
+
+    SIGINT / SIGTERM (to this process or its group): every running job checkpoints and stops,
+    exit code 130 / 143, and the last line is the command that resumes (docs/batch.md).
+    """
+    from granmix.campaign.interrupt import SweepInterrupted
     from granmix.campaign.sweep import run_sweep
     from granmix.config.sweep import load_sweep_config
 
     cfg = load_sweep_config(config)
-    if dask:
-        from granmix.campaign.dask_executor import dask_executor
+    resume = f"continue with: granmix sweep {config} --out {out}" + (
+        f" --dask {dask}" if dask else f" --workers {workers}" if workers else "")
+    try:
+        if dask:
+            from granmix.campaign.dask_executor import dask_executor
 
-        with dask_executor(dask) as executor:
-            table = run_sweep(cfg, out, executor=executor, quiet=quiet)
-    else:
-        table = run_sweep(cfg, out, workers=workers, quiet=quiet)
-    typer.echo(f"{len(table)} runs in {Path(out) / 'results.parquet'}")
+            with dask_executor(dask) as executor:
+                table = run_sweep(cfg, out, executor=executor, quiet=quiet)
+        else:
+            table = run_sweep(cfg, out, workers=workers, quiet=quiet)
+    except SweepInterrupted as exc:
+        # SystemExit, not typer.Exit: app.main() drops the code a command returns via click.
+        typer.echo(str(exc), err=True)
+        typer.echo(resume, err=True)
+        raise SystemExit(exc.exit_code) from None
+    _print_summary(table, Path(out), quiet)
+
+
+def _print_summary(table, out: Path, quiet: bool) -> None:
+    """The runs and their warnings (docs/batch.md, "Warnings"), then where the table is."""
+    flagged = table[table["warnings"].fillna("") != ""] if "warnings" in table else table[:0]
+    if not quiet:
+        for _, row in flagged.iterrows():
+            typer.echo(f"warning: {row['job']}: {row['warnings']}")
+    note = (f" ({len(flagged)} with warnings: left out of fits unless --include-unsteady)"
+            if len(flagged) else "")
+    typer.echo(f"{len(table)} runs in {out / 'results.parquet'}{note}")
 
 
 @app.command()

@@ -82,6 +82,11 @@ class SweepConfig(BaseModel):
     @classmethod
     def from_dict(cls, data: dict, source: str = "config") -> SweepConfig:
         data = dict(data)
+        if not isinstance(data.get("sweep"), dict):
+            raise ConfigFileError(Path(source), [
+                f"{source}: sweep: missing [sweep] table (a sweep config is a run config plus "
+                "[sweep] with inertial_numbers, top_speeds or log_range; use granmix run for "
+                "a single run)"])
         try:
             spec = SweepSpec.model_validate(data.pop("sweep", None))
         except ValidationError as exc:
@@ -89,14 +94,28 @@ class SweepConfig(BaseModel):
                      for ln in format_validation_error(exc, source, SweepSpec)]
             raise ConfigFileError(Path(source), lines) from None
         sweep = cls(sweep=spec, base=data)
-        sweep.run_configs(source)  # validate every point now, not halfway through
+        names = [name for name, _ in sweep.run_configs(source)]  # every point valid now
+        key, values = spec.drive()
+        for k, name in enumerate(names):
+            if name in names[:k]:
+                field = "log_range" if spec.log_range is not None else f"{key}s"
+                raise ConfigFileError(Path(source), [
+                    f"{source}: sweep.{field}: {values[k]:g} appears twice (points "
+                    f"{names.index(name)} and {k} are the same job {name}); give each state "
+                    "point once"])
         return sweep
 
     def run_configs(self, source: str = "config") -> list[tuple[str, RunConfig]]:
-        """(job name, RunConfig) per point; the name carries a hash of the resolved config."""
+        """(job name, RunConfig) per point, in the sweep's order.
+
+        The name is the state point and a hash of the resolved config (``I0.1_3f9a0c12de``):
+        the same point of the same config has the same folder wherever it stands in the list,
+        and any change of what the job computes gives a new folder (the checkpoint cadence
+        is left out of the hash: it does not change the result).
+        """
         key, values = self.sweep.drive()
         out = []
-        for k, v in enumerate(values):
+        for v in values:
             data = json.loads(json.dumps(self.base))
             state = {kk: vv for kk, vv in data.get("state", {}).items()
                      if kk not in ("inertial_number", "top_speed")}
@@ -108,7 +127,7 @@ class SweepConfig(BaseModel):
                 raise ConfigFileError(Path(source),
                                       format_validation_error(exc, source, RunConfig)) from None
             tag = "I" if key == "inertial_number" else "V"
-            out.append((f"{k:02d}_{tag}{v:.4g}_{_config_hash(cfg.resolved())}", cfg))
+            out.append((f"{tag}{v:.4g}_{_config_hash(cfg.resolved())}", cfg))
         return out
 
 

@@ -1,0 +1,56 @@
+"""Doubtful runs of a results table (docs/batch.md, "Warnings"): what makes a point suspect.
+
+A point is flagged when
+
+- its run never passed the steady-state test (``steady`` is false: the transient hit
+  ``max_transient_strain`` and sampling started anyway);
+- its measured (coarse-grained) inertial number is more than ``I_TOLERANCE`` (20 %) away from
+  the target the run was driven at, |I - I_target| / I_target > 0.2 (the plate gap, hence the
+  shear rate, drifted, or the flow localised);
+- the mean normal stress on the top plate missed the imposed pressure by more than
+  ``PRESSURE_TOLERANCE`` (1 %) over the sampling window (the servo had not settled).
+
+Flagged points are shown in the sweep summary, drawn hollow in the figures and left out of the
+fits unless asked for (``granmix fit --include-unsteady``).
+"""
+
+from __future__ import annotations
+
+import math
+
+I_TOLERANCE = 0.20  # [-] relative distance of measured I from its target
+PRESSURE_TOLERANCE = 0.01  # [-] relative error of the plate's normal stress
+
+
+def _number(value) -> float | None:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def run_warnings(row) -> list[str]:
+    """The warnings of one results row (a dict or a pandas row); empty when the point is fine."""
+    get = row.get
+    out = []
+    steady = get("steady")
+    if steady is not None and not (isinstance(steady, float) and math.isnan(steady)) \
+            and not bool(steady):
+        out.append("not steady")
+    I, target = _number(get("I")), _number(get("target_inertial_number"))
+    if I is not None and target:
+        off = abs(I - target) / target
+        if off > I_TOLERANCE:
+            out.append(f"I {I:.3g} is {off:.0%} from its target {target:.3g}")
+    perr = _number(get("pressure_error"))
+    if perr is not None and perr > PRESSURE_TOLERANCE:
+        out.append(f"pressure error {perr:.1%} > {PRESSURE_TOLERANCE:.0%}")
+    return out
+
+
+def flagged(table):
+    """Boolean numpy array: which rows of a results table have warnings."""
+    import numpy as np
+
+    return np.array([bool(run_warnings(row)) for _, row in table.iterrows()], dtype=bool)

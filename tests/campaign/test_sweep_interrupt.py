@@ -1,0 +1,140 @@
+"""A 2-worker sweep stopped with SIGTERM / SIGINT, sent to the parent alone or to its whole
+process group, stops cleanly: exit code 128 + signal, the last line is the command that resumes,
+no process of the command survives (checked by PID); the resumed sweep continues every
+interrupted job from its checkpoint (run.json says from which step) and ends with the same
+results and snapshots as an uninterrupted sweep, bit for bit (same machine, one thread per job).
+Real DEM runs of a 138-grain Lees-Edwards box, a few seconds each."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import psutil
+import pytest
+import tomli_w
+
+from granmix.campaign.checkpoint import checkpoint_paths
+from granmix.campaign.sweep import run_sweep
+from granmix.config.sweep import load_sweep_config
+
+from .test_checkpoint_resume import assert_same_snapshots
+
+SWEEP = {
+    "sweep": {"inertial_numbers": [0.3, 0.5], "label": "interrupt"},
+    "seed": 3,
+    "cell": {"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0, "bed_height": 5.0},
+    "state": {"pressure": 2000.0},
+    "protocol": {"compaction_time": 4.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
+                 "steady_rel_tol": 0.5, "max_transient_strain": 0.3},
+    "sampling": {"interval_strain": 0.05, "window_strain": 0.2},
+    # ~20 checkpoints over a job's ~20000 steps: a session that runs a second has written one
+    "checkpoint": {"every_steps": 1000},
+}
+TIMING = ["particle_steps_per_second"]  # wall-clock: the only column allowed to differ
+CLI = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
+       "sys.exit(main(sys.argv[1:]))"]
+
+
+@pytest.fixture(scope="module")
+def config(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cfg") / "sweep.toml"
+    path.write_text(tomli_w.dumps(SWEEP))
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(config, tmp_path_factory):
+    out = tmp_path_factory.mktemp("reference")
+    return out, run_sweep(load_sweep_config(config), out, workers=2, quiet=True)
+
+
+def _group(pgid: int) -> list[int]:
+    """Live processes of process group ``pgid`` (zombies count as gone: they are reaped)."""
+    alive = []
+    for p in psutil.process_iter(["pid", "status"]):
+        try:
+            if os.getpgid(p.pid) == pgid and p.info["status"] != psutil.STATUS_ZOMBIE:
+                alive.append(p.pid)
+        except (ProcessLookupError, psutil.Error):
+            pass
+    return alive
+
+
+def _newest(job_dir) -> int:
+    found = checkpoint_paths(job_dir / "checkpoints")
+    return found[-1][0] if found else 0
+
+
+def _interrupt(config, out, signum, to_group):
+    """Start the sweep, wait until both jobs have checkpointed in this session, send the signal;
+    returns (exit code, stderr lines, PIDs seen in the group while it ran)."""
+    cmd = CLI + ["sweep", str(config), "--out", str(out), "--workers", "2", "--quiet"]
+    jobs = [out / "runs" / n for n, _ in load_sweep_config(config).run_configs()]
+    before = {j: _newest(j) for j in jobs}
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    seen: set[int] = set()
+    try:
+        t0 = time.monotonic()
+        while not all(_newest(j) > before[j] for j in jobs):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() - t0 < 180, "the jobs wrote no checkpoint in time"
+            seen.update(_group(proc.pid))
+            time.sleep(0.1)
+        seen.update(_group(proc.pid))
+        (os.killpg if to_group else os.kill)(proc.pid, signum)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    # The parent is reaped; its workers and the resource tracker must be gone with it.
+    t0 = time.monotonic()
+    while _group(proc.pid) and time.monotonic() - t0 < 5:
+        time.sleep(0.1)
+    assert _group(proc.pid) == [], "processes outlived the command"
+    return proc.returncode, err.strip().splitlines(), seen - {proc.pid}
+
+
+def _chain(config, out, reference, stops):
+    steps: dict[str, int] = {}
+    for signum, to_group in stops:
+        code, lines, children = _interrupt(config, out, signum, to_group)
+        assert len(children) >= 2, children  # two workers (+ the resource tracker) ran
+        assert code == 128 + signum, lines
+        assert lines[-1] == f"continue with: granmix sweep {config} --out {out} --workers 2"
+        assert "Traceback" not in "\n".join(lines)
+        steps = {m[1]: int(m[2]) for m in
+                 (re.match(r"\s+(\S+): checkpoint at step (\d+)", ln) for ln in lines) if m}
+        assert len(steps) == 2, lines
+        assert not (out / ".stop").exists()
+    done = subprocess.run(CLI + ["sweep", str(config), "--out", str(out), "--workers", "2",
+                                 "--quiet"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    ref_out, ref_table = reference
+    table = pd.read_parquet(out / "results.parquet")
+    pd.testing.assert_frame_equal(table.drop(columns=TIMING), ref_table.drop(columns=TIMING),
+                                  check_exact=True)
+    for job, step in steps.items():  # resumed from the last interruption's checkpoint
+        run = json.loads((out / "runs" / job / "run.json").read_text())
+        assert run["resumed_from_step"] == step > 0 and run["restarts"] == len(stops)
+        assert_same_snapshots(ref_out / "runs" / job / "snapshots.h5",
+                              out / "runs" / job / "snapshots.h5")
+
+
+def test_sigterm_to_the_parent_then_sigint_to_the_group_stop_and_resume_exactly(
+        config, reference, tmp_path):
+    _chain(config, tmp_path / "out", reference,
+           [(signal.SIGTERM, False), (signal.SIGINT, True)])
+
+
+@pytest.mark.slow
+def test_sigint_to_the_parent_then_sigterm_to_the_group_stop_and_resume_exactly(
+        config, reference, tmp_path):
+    _chain(config, tmp_path / "out", reference,
+           [(signal.SIGINT, False), (signal.SIGTERM, True)])
