@@ -78,13 +78,10 @@ class RunProgress:
     def __enter__(self) -> RunProgress:
         self.log(f"run started ({self.plan.get('cell', {}).get('kind', '?')} cell, "
                  f"seed {self.plan.get('seed', '?')})")
-        self.log("compiling kernels (first run only; cached afterwards)")
-        if not self.quiet:
-            self.console.print("compiling kernels (first run only) ...", highlight=False)
-            if self.console.is_terminal:
-                self._live = Live(Text("starting"), console=self.console, refresh_per_second=4,
-                                  transient=True)
-                self._live.__enter__()
+        if not self.quiet and self.console.is_terminal:
+            self._live = Live(Text("starting"), console=self.console, refresh_per_second=4,
+                              transient=True)
+            self._live.__enter__()
         return self
 
     def __exit__(self, exc_type, *rest) -> None:
@@ -101,7 +98,7 @@ class RunProgress:
         """A line for the log (and, unless quiet, the console): steady test, warnings."""
         self.log(message)
         if not self.quiet:
-            self.console.print(message, highlight=False, markup=False)
+            self.console.print(message, highlight=False, markup=False, soft_wrap=True)
 
     def eta(self, phase: str, strain: float, rate_steps: float, chunk_steps: int,
             chunk_strain: float) -> float | None:
@@ -133,7 +130,8 @@ class RunProgress:
         if self._first:  # the first chunk's rate includes compiling (and a resume's offset)
             self._first, rate_steps = False, 0.0
             self.log(f"kernels ready, first chunk done after {now - self._t0:.1f} s")
-        if phase != self._phase:
+        new_phase = phase != self._phase
+        if new_phase:
             if phase == "sampling":
                 self._sampling_from = strain
             self.log(f"phase {phase} from step {sim.step_count} (strain {strain:.4g})")
@@ -147,9 +145,31 @@ class RunProgress:
         self.log(f"chunk: step {sim.step_count} {line}")
         if self._live is not None:
             self._live.update(Text(line))
-        elif not self.quiet and (now - self._t_plain >= PLAIN_INTERVAL):
+        elif not self.quiet and (new_phase or now - self._t_plain >= PLAIN_INTERVAL):
             self._t_plain = now
-            self.console.print(line, highlight=False, markup=False)
+            self.console.print(line, highlight=False, markup=False, soft_wrap=True)
+
+
+def kernels_cached() -> bool:
+    """Whether numba's on-disk cache holds compiled granmix kernels (index files ``*.nbi``):
+    in ``NUMBA_CACHE_DIR`` when set (numba then uses it alone), else beside the sources."""
+    import os
+
+    import granmix
+
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    where = Path(root) if root else Path(granmix.__file__).parent
+    return where.is_dir() and next(where.rglob("*.nbi"), None) is not None
+
+
+def compile_notice(log=None, console: Console | None = None, quiet: bool = False) -> None:
+    """Say so when the first run will spend a minute compiling (nothing when cached)."""
+    if kernels_cached():
+        return
+    LogFile(log)("compiling kernels (first run only)")
+    if not quiet:
+        (console or Console(stderr=True)).print(
+            "compiling kernels (first run only; about a minute) ...", highlight=False)
 
 
 def log_run_summary(log_path, info: dict, warnings: list[str]) -> None:
@@ -201,9 +221,9 @@ class SweepProgress:
         if self.quiet:
             return
         if self._bar is not None:
-            self._bar.console.print(message, highlight=False, markup=False)
+            self._bar.console.print(message, highlight=False, markup=False, soft_wrap=True)
         else:
-            self.console.print(message, highlight=False, markup=False)
+            self.console.print(message, highlight=False, markup=False, soft_wrap=True)
 
     def update(self, done: int, running: int, left: int) -> None:
         finished_here = done - self.done0
@@ -214,5 +234,6 @@ class SweepProgress:
         if self._bar is not None:
             self._bar.update(self._task, completed=done, description=text)
         elif (done, running, left) != self._last and not self.quiet:
-            self.console.print(f"sweep: {done}/{self.total} done, {text}", highlight=False)
+            self.console.print(f"sweep: {done}/{self.total} done, {text}", highlight=False,
+                               soft_wrap=True)
         self._last = (done, running, left)

@@ -30,7 +30,7 @@ from granmix.campaign.interrupt import (
     ignore_stop_signals,
 )
 from granmix.campaign.jobs import execute_job, job_status, results_row
-from granmix.campaign.progress import SweepProgress
+from granmix.campaign.progress import SweepProgress, compile_notice
 from granmix.config.sweep import SweepConfig
 from granmix.core.errors import GranmixError
 from granmix.snapshots.atomic import atomic_write_bytes, atomic_write_json, ensure_writable_dir
@@ -160,6 +160,8 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
         for name in stale:
             progress.note(f"stale: {RUNS}/{name} is no point of this sweep (left as it is, "
                           "not in the results)")
+        if todo:
+            compile_notice(out_dir / "sweep.log", quiet=quiet)
         own = executor is None and bool(todo)
         pool = local_executor(workers) if own else executor
         try:

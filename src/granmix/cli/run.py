@@ -50,6 +50,9 @@ def run(
         from granmix.campaign.outputs import discard_run_outputs
 
         discard_run_outputs(out)  # all of the old run, before anything new is written
+    from granmix.campaign.progress import compile_notice
+
+    compile_notice(quiet=quiet)
     try:
         info = run_experiment(cfg, out, force=force, resume=resume, threads=threads,
                               quiet=quiet)

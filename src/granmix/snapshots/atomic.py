@@ -31,6 +31,17 @@ _REASONS = {
 }
 
 
+def _umask() -> int:
+    """The process's umask (read by setting it and putting it back: there is no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+# mkstemp creates its file with mode 0600; the final file gets the mode open() would give it.
+_FILE_MODE = 0o666 & ~_umask()
+
+
 def describe_os_error(exc: OSError) -> str:
     """A one-line reason for an OSError (``"no space left on the device (disk full)"``)."""
     reason = _REASONS.get(exc.errno, exc.strerror or str(exc))
@@ -71,6 +82,7 @@ def atomic_open(path, mode: str = "w", encoding: str | None = "utf-8"):
     tmp_name = None
     try:
         fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        os.fchmod(fd, _FILE_MODE)
         kwargs = {"encoding": encoding} if mode == "w" else {}
         with os.fdopen(fd, mode, **kwargs) as fh:
             yield fh
