@@ -41,18 +41,55 @@ def cg(
         typer.echo(f"{k:>6} = {shown}")
 
 
+def _shown(name: str, entry: dict | None) -> str:
+    if entry is None:
+        return f"{name:>6} = not fitted"
+    ci = entry.get("ci95") or [None, None]
+    interval = f"[{ci[0]:.4g}, {ci[1]:.4g}]" if None not in ci else "[no interval: on a bound]"
+    flag = "" if entry.get("determined", True) else "  NOT DETERMINED"
+    return f"{name:>6} = {entry['value']:.4g} {interval}{flag}"
+
+
 @app.command()
 def fit(
     sweep_dir: Path = typer.Argument(..., help="A sweep folder (with results.parquet)."),
+    include_unsteady: bool = typer.Option(
+        False, "--include-unsteady",
+        help="Also fit runs with warnings (not steady, I > 20 % off target, P error > 1 %)."),
 ):
-    """Fit mu(I), phi(I) and the scaling laws: DIR/fit.json."""
+    """Fit mu(I), phi(I) and the scaling laws: DIR/fit.json.
+
+    Each law is fitted when the data allow it; a parameter whose 95 % interval spans zero or
+    is wider than its value is marked NOT DETERMINED (docs/batch.md).
+    """
+    from granmix.core.errors import GranmixError
     from granmix.rheology.fits import fit_rheology
+    from granmix.rheology.quality import flagged
     from granmix.snapshots.atomic import atomic_write_json
 
-    result = fit_rheology(_results_table(sweep_dir))
+    table = _results_table(sweep_dir)
+    bad = flagged(table) if not include_unsteady else None
+    used = table if bad is None else table[~bad]
+    names = list(table["job"][bad]) if bad is not None and "job" in table else []
+    result = fit_rheology(used)
+    result["include_unsteady"] = include_unsteady
+    result["excluded_runs"] = names
+    if result.get("mu1") is None and result.get("phic") is None:
+        raise GranmixError("fit: neither mu(I) nor phi(I) could be fitted: "
+                           + "; ".join(result["notes"]))
     atomic_write_json(sweep_dir / "fit.json", result)
-    typer.echo(json.dumps({k: result[k] for k in ("mu1", "mu2", "I0", "phic", "a", "gamma")
-                           if k in result}, indent=1))
+    if names:
+        typer.echo(f"left out ({len(names)} runs with warnings; --include-unsteady to fit "
+                   f"them): {', '.join(names)}")
+    typer.echo(f"fitted {result['n_points']} points, 95 % intervals:")
+    for name in ("mu1", "mu2", "I0", "phic", "a", "gamma"):
+        typer.echo(_shown(name, result.get(name)))
+    for name in result["not_determined"]:
+        if "." in name:
+            typer.echo(f"NOT DETERMINED: {name}")
+    for note in result["notes"]:
+        typer.echo(f"note: {note}")
+    typer.echo(f"wrote {sweep_dir / 'fit.json'}")
 
 
 @app.command()

@@ -5,10 +5,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from granmix.figures.style import (
+    FLAGGED_COLOUR,
+    FLAGGED_LABEL,
     LABEL_I,
     LABEL_MU,
     LABEL_PHI,
@@ -39,8 +42,13 @@ def _param_lines(fit: Mapping, names) -> list[str]:
         ci = fit[k].get("ci95")
         interval = (f"[{ci[0]:.4f}, {ci[1]:.4f}]" if ci and None not in ci
                     else "[no interval: fit on a bound]")
-        lines.append(f"${_SYMBOLS[k]}$ = {fit[k]['value']:.4f} {interval}")
+        flag = " not determined" if fit[k].get("determined") is False else ""
+        lines.append(f"${_SYMBOLS[k]}$ = {fit[k]['value']:.4f} {interval}{flag}")
     return lines
+
+
+def _pick(err, rows):
+    return None if err is None else err[rows]
 
 
 def plot_mu_phi_of_I(series: list[Series], fits: Mapping[str, Mapping],
@@ -53,10 +61,17 @@ def plot_mu_phi_of_I(series: list[Series], fits: Mapping[str, Mapping],
     fig, (ax_mu, ax_phi) = new_figure(2)
     I_line = log_span([s.I for s in series])
     one_reference = len({references[s.label][0] for s in series}) == 1
+    any_flagged = False
     for s in series:
+        bad = s.flagged if s.flagged is not None else np.zeros(len(s.I), bool)
+        any_flagged |= bool(bad.any())
         for ax, y, err in ((ax_mu, s.mu, s.mu_err), (ax_phi, s.phi, s.phi_err)):
-            ax.errorbar(s.I, y, yerr=err, xerr=s.I_err, linestyle="none", markersize=5,
-                        markerfacecolor="none", capsize=2, elinewidth=0.8, **s.style())
+            for rows, colour in ((~bad, s.colour), (bad, FLAGGED_COLOUR)):
+                if rows.any():
+                    ax.errorbar(s.I[rows], y[rows], yerr=_pick(err, rows),
+                                xerr=_pick(s.I_err, rows), linestyle="none", markersize=5,
+                                markerfacecolor="none", capsize=2, elinewidth=0.8,
+                                **{**s.style(), "color": colour})
         fitted = fitted_params(fits.get(s.label))
         if fitted is not None:
             ax_mu.plot(I_line, fitted.mu(I_line), color=s.colour, lw=1.8, alpha=0.75)
@@ -75,6 +90,9 @@ def plot_mu_phi_of_I(series: list[Series], fits: Mapping[str, Mapping],
 
     handles = [Line2D([], [], linestyle="none", markerfacecolor="none", markersize=6,
                       label=s.label, **s.style()) for s in series]
+    if any_flagged:
+        handles.append(Line2D([], [], linestyle="none", markerfacecolor="none", markersize=6,
+                              marker="o", color=FLAGGED_COLOUR, label=FLAGGED_LABEL))
     line_colour = series[0].colour if len(series) == 1 else "0.35"
     single_fit = fits.get(series[0].label) if len(series) == 1 else None
     for ax, which, names in ((ax_mu, "mu", PARAM_NAMES[:3]),

@@ -13,6 +13,7 @@ from granmix.figures.scaling import plot_mu_prediction, plot_scaling
 from granmix.figures.style import FORMATS, reference_params, save, series_of
 from granmix.materials.mixture import Mixture
 from granmix.rheology.model import SCALING_EXPONENT, RheologyParams
+from granmix.rheology.quality import flagged
 from granmix.rheology.scaling_fits import fit_rheology, table_labels
 
 #: File stems written by :func:`write_figures`, and what each shows.
@@ -30,12 +31,19 @@ def _fit_each(table, labels, *, label_column, mu_column, p) -> dict[str, dict]:
     """Fit each label's rows; a sweep that cannot be fitted (too few points, a fit that does
     not converge) is drawn without fit lines, with a warning, instead of stopping the rest."""
     _, row_labels = table_labels(table, label_column)
+    trusted = ~flagged(table)  # runs with warnings are drawn grey, not fitted
     fits = {}
     for lab in labels:
         try:
-            fits[lab] = fit_rheology(table[row_labels == lab], mu_column=mu_column, p=p)
+            fit = fit_rheology(table[(row_labels == lab) & trusted], mu_column=mu_column, p=p)
         except GranmixError as exc:
             warnings.warn(f"{lab}: not fitted, drawn without fit ({exc})", stacklevel=3)
+            continue
+        if fit.get("mu1") is None or fit.get("phic") is None:  # a law the data do not give
+            warnings.warn(f"{lab}: not fitted, drawn without fit ({'; '.join(fit['notes'])})",
+                          stacklevel=3)
+            continue
+        fits[lab] = fit
     return fits
 
 

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from granmix.core.errors import InputError
 from granmix.materials.mixture import Mixture
 from granmix.rheology.model import MONODISPERSE, RheologyParams, mixture_params
+from granmix.rheology.quality import flagged
 from granmix.rheology.scaling_fits import table_labels
 
 DPI = 150
@@ -30,6 +31,8 @@ PAPER_RED = "#d62728"
 FORMATS = ("png", "pdf")
 
 ERRORBAR_NOTE = "error bars: $\\pm$1 standard error"
+FLAGGED_COLOUR = "0.6"  # grey: a point with run warnings (not steady, I off target, P error)
+FLAGGED_LABEL = "run with warnings (not fitted)"
 LABEL_I = r"inertial number $I$ [-]"
 LABEL_MU = r"stress ratio $\mu = |\sigma^D|/P$ [-]"
 LABEL_PHI = r"solid fraction $\phi$ [-]"
@@ -50,6 +53,8 @@ class Series:
     mu_err: np.ndarray | None
     phi_err: np.ndarray | None
     Theta_err: np.ndarray | None
+    #: rows with run warnings (:mod:`granmix.rheology.quality`): drawn grey, not fitted
+    flagged: np.ndarray | None = None
 
     def style(self) -> dict:
         return {"color": self.colour, "marker": self.marker}
@@ -101,7 +106,8 @@ def series_of(table, *, label_column: str | None = None, mu_column: str = "mu") 
             I=_values(table, rows, "I", True), mu=_values(table, rows, mu_column, True),
             phi=_values(table, rows, "phi", True), Theta=_usable_theta(table, rows, lab),
             I_err=_errors(table, rows, "I"), mu_err=_errors(table, rows, mu_column),
-            phi_err=_errors(table, rows, "phi"), Theta_err=_errors(table, rows, "Theta")))
+            phi_err=_errors(table, rows, "phi"), Theta_err=_errors(table, rows, "Theta"),
+            flagged=flagged(table)[rows]))
     return out
 
 

@@ -121,15 +121,34 @@ class FitResult:
         return bool(lo <= value <= hi)
 
     def to_dict(self) -> dict[str, dict[str, object]]:
-        """``{"mu1": {"value": .., "ci95": [lo, hi]}, ...}`` (JSON ready)."""
-        return {k: {"value": float(self.params[k]), "ci95": [float(c) for c in self.ci95[k]]}
-                for k in self.names}
+        """``{"mu1": {"value": .., "ci95": [lo, hi], "determined": bool}, ...}`` (JSON
+        ready; see :func:`determined`)."""
+        return {k: parameter_entry(self, k) for k in self.names}
 
     def quality(self) -> dict[str, object]:
         """Goodness of fit, JSON ready: n, dof, chi2/dof, weighting, method, bounds hit."""
         return {"law": self.law, "n": self.n, "dof": self.dof, "chi2_dof": float(self.chi2_dof),
                 "weighted": self.weighted, "covariance_scale": float(self.covariance_scale),
                 "method": self.method, "at_bound": list(self.at_bound)}
+
+
+def determined(value: float, ci95) -> bool:
+    """Whether the data determine a parameter: its 95 % interval is finite, excludes zero and
+    is no wider than the value itself, hi - lo <= |value| (docs/batch.md, "Fits"). A
+    parameter on a bound (NaN interval) is not determined either."""
+    try:
+        lo, hi = (float(c) for c in ci95)
+    except (TypeError, ValueError):
+        return False
+    if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(value)):
+        return False
+    return not (lo <= 0.0 <= hi) and hi - lo <= abs(value)
+
+
+def parameter_entry(result: FitResult, name: str) -> dict[str, object]:
+    """``{"value", "ci95": [lo, hi], "determined"}`` of one parameter of a fit."""
+    value, ci = float(result.params[name]), [float(c) for c in result.ci95[name]]
+    return {"value": value, "ci95": ci, "determined": determined(value, ci)}
 
 
 # ------------------------------------------------------------------ input checks

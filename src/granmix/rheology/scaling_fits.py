@@ -27,6 +27,9 @@ import numpy as np
 from granmix.core.errors import InputError
 from granmix.rheology.fits import (
     CI_LEVEL,
+    MU_NAMES,
+    PHI_NAMES,
+    FitError,
     FitResult,
     as_data,
     as_errors,
@@ -35,6 +38,7 @@ from granmix.rheology.fits import (
     finish_fit,
     fit_mu_of_I,
     fit_phi_of_I,
+    parameter_entry,
 )
 from granmix.rheology.model import (
     KIM_KAMRIN_CUBIC,
@@ -228,8 +232,7 @@ def _stderr(table, name: str, notes: list[str]):
 
 
 def _entry(result: FitResult, name: str) -> dict:
-    lo, hi = result.ci95[name]
-    return {"value": result.params[name], "ci95": [lo, hi]}
+    return parameter_entry(result, name)
 
 
 def _scaling_entry(result: FitResult, p_fixed: float | None) -> dict:
@@ -293,44 +296,79 @@ def fit_rheology(table, *, mu_column: str = "mu", theta_column: str = "Theta",
     I_err = _stderr(table, "I", notes)
     mu_err = _stderr(table, mu_column, notes)
     phi_err = _stderr(table, "phi", notes)
-    mu_fit = fit_mu_of_I(I, mu, mu_err, I_err if mu_err is not None else None, inflate=inflate)
-    phi_fit = fit_phi_of_I(I, phi, phi_err, I_err if phi_err is not None else None,
-                           inflate=inflate)
-    out: dict = {**mu_fit.to_dict(), **phi_fit.to_dict(),
-                 "quality": {"mu": mu_fit.quality(), "phi": phi_fit.quality()},
-                 "n_points": int(I.size), "mu_column": mu_column,
+    # Each law is fitted on its own: what the data determine is written even when another
+    # law cannot be fitted (too few points, no convergence); a failure becomes a note.
+    fits = {}
+    for key, law, fit, y, y_err in (("mu", "mu(I)", fit_mu_of_I, mu, mu_err),
+                                    ("phi", "phi(I)", fit_phi_of_I, phi, phi_err)):
+        try:
+            fits[key] = fit(I, y, y_err, I_err if y_err is not None else None, inflate=inflate)
+        except (FitError, InputError) as exc:
+            notes.append(f"{law} not fitted: {exc}")
+    out: dict = {"n_points": int(I.size), "mu_column": mu_column,
+                 "I_range": [float(I.min()), float(I.max())],
                  "ci": {"level": CI_LEVEL, "method": "value +- t(0.975, n - p) stderr"},
+                 "quality": {k: f.quality() for k, f in fits.items()},
                  "scaling": None, "mu_prediction": None}
+    for names, key in ((MU_NAMES, "mu"), (PHI_NAMES, "phi")):
+        out.update(fits[key].to_dict() if key in fits else dict.fromkeys(names))
     out["theta_column"] = theta_column
     Theta = _column(table, theta_column, required=False)
     if scaling and Theta is None:
         notes.append(f"no {theta_column} column: scaling laws not fitted")
     if scaling and Theta is not None:
-        errs = {"mu_err": mu_err, "Theta_err": _stderr(table, theta_column, notes),
-                "phi_err": phi_err}
-        errs["I_err"] = I_err if any(e is not None for e in errs.values()) else None
-        out["scaling"] = {}
-        for law in SCALING_LAWS:
-            entry = {"p_fixed": _scaling_entry(
-                fit_scaling(I, mu, Theta, phi, law=law, p=p, inflate=inflate, **errs), p)}
-            if I.size > len(CUBIC_NAMES) + 1:
-                entry["p_free"] = _scaling_entry(
-                    fit_scaling(I, mu, Theta, phi, law=law, p=None, inflate=inflate, **errs),
-                    None)
-            else:
-                notes.append(f"{law}: p not fitted (needs more than 5 points)")
-            out["scaling"][law] = entry
-        fitted = tuple(out["scaling"]["modified"]["p_fixed"][k]["value"] for k in CUBIC_NAMES)
-        cubics = [("fitted", fitted)]
-        if abs(p - SCALING_EXPONENT) < 1e-12:  # the paper's cubic belongs to p = 1/6
-            cubics.insert(0, ("paper", MODIFIED_CUBIC))
-        out["mu_prediction"] = {
-            f"{which}{suffix}": mu_prediction_stats(I, mu, Theta, phi, law="modified",
-                                                    coeffs=coeffs, p=p, mu_max=mu_max)
-            for which, coeffs in cubics
-            for suffix, mu_max in (("", None), ("_mu_below_0.75", PAPER_MU_LIMIT))}
+        try:
+            out["scaling"], out["mu_prediction"] = _scaling_fits(
+                I, mu, Theta, phi, mu_err, phi_err, I_err, p, inflate, notes,
+                _stderr(table, theta_column, notes))
+        except (FitError, InputError) as exc:
+            notes.append(f"scaling laws not fitted: {exc}")
+    out["not_determined"] = not_determined(out)
     out["notes"] = notes
     return json_safe(out)
+
+
+def _scaling_fits(I, mu, Theta, phi, mu_err, phi_err, I_err, p, inflate, notes, Theta_err):
+    """(scaling, mu_prediction) entries of fit.json (see :func:`fit_rheology`)."""
+    errs = {"mu_err": mu_err, "Theta_err": Theta_err, "phi_err": phi_err}
+    errs["I_err"] = I_err if any(e is not None for e in errs.values()) else None
+    scaling = {}
+    for law in SCALING_LAWS:
+        entry = {"p_fixed": _scaling_entry(
+            fit_scaling(I, mu, Theta, phi, law=law, p=p, inflate=inflate, **errs), p)}
+        if I.size > len(CUBIC_NAMES) + 1:
+            entry["p_free"] = _scaling_entry(
+                fit_scaling(I, mu, Theta, phi, law=law, p=None, inflate=inflate, **errs), None)
+        else:
+            notes.append(f"{law}: p not fitted (needs more than 5 points)")
+        scaling[law] = entry
+    fitted = tuple(scaling["modified"]["p_fixed"][k]["value"] for k in CUBIC_NAMES)
+    cubics = [("fitted", fitted)]
+    if abs(p - SCALING_EXPONENT) < 1e-12:  # the paper's cubic belongs to p = 1/6
+        cubics.insert(0, ("paper", MODIFIED_CUBIC))
+    prediction = {
+        f"{which}{suffix}": mu_prediction_stats(I, mu, Theta, phi, law="modified",
+                                                coeffs=coeffs, p=p, mu_max=mu_max)
+        for which, coeffs in cubics
+        for suffix, mu_max in (("", None), ("_mu_below_0.75", PAPER_MU_LIMIT))}
+    return scaling, prediction
+
+
+def not_determined(fit: dict) -> list[str]:
+    """Dotted names of the fitted parameters of a fit.json dict whose ``determined`` is false
+    (``"I0"``, ``"scaling.modified.p_fixed.c3"``)."""
+    found = []
+
+    def walk(node, path):
+        if isinstance(node, dict):
+            if node.get("determined") is False:
+                found.append(".".join(path))
+            for k, v in node.items():
+                if k not in ("quality", "mu_prediction"):
+                    walk(v, (*path, str(k)))
+
+    walk({k: v for k, v in fit.items() if k != "mu_prediction"}, ())
+    return found
 
 
 def table_labels(table, label_column: str | None = None) -> tuple[str, np.ndarray]:
