@@ -39,7 +39,7 @@ def _root(
 
 def _register():
     # Sub-command modules register themselves on ``app`` when imported.
-    from granmix.cli import analysis, bench, predict, run, sweep  # noqa: F401
+    from granmix.cli import analysis, bench, export, predict, run, sweep  # noqa: F401
 
 
 def main(argv: list[str] | None = None) -> int:
