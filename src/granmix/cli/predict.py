@@ -83,7 +83,8 @@ def predict(
 ):
     """Predict mu(I) and phi(I) of a mixture with the paper's closed-form laws."""
     if bool(phase) == (mixture is not None):
-        raise InputError("--phase/--mixture", None, "either --phase options or --mixture FILE")
+        raise InputError("--phase/--mixture", "both" if phase else "neither",
+                         "either --phase options or --mixture FILE, not both")
     if mixture is not None:
         cfg, mix = load_mixture_toml(mixture)
         psd_weighting = cfg.psd_weighting if psd_weighting == "number" else psd_weighting

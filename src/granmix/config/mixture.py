@@ -107,6 +107,9 @@ def read_toml(path: Path) -> dict:
         raise ConfigFileError(path, [f"{path}: cannot read ({exc.strerror})"]) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigFileError(path, [f"{path}: not valid TOML ({exc})"]) from None
+    except UnicodeDecodeError as exc:  # a binary file (TOML is UTF-8 text)
+        raise ConfigFileError(path, [f"{path}: not a text file, so not a TOML config (byte "
+                                     f"{exc.start} is not UTF-8)"]) from None
 
 
 def load_mixture_toml(path: str | Path) -> tuple[MixtureConfig, Mixture]:

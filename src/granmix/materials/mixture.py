@@ -51,7 +51,8 @@ class Mixture:
         if abs(total - 1.0) > FRACTION_SUM_TOLERANCE:
             raise InputError("mixture.fractions", list(fr),
                              f"fractions summing to 1 within {FRACTION_SUM_TOLERANCE:g} "
-                             f"(sum is {total:.12g}; ask for normalisation to rescale)")
+                             f"(sum is {total:.12g}; to rescale them set normalise = true "
+                             f"in [mixture], or pass --normalise)")
         if not any(f > 0 for f in fr):
             raise InputError("mixture.fractions", list(fr), "at least one fraction > 0")
         object.__setattr__(self, "phases", phases)
