@@ -138,3 +138,43 @@ def test_sigint_to_the_parent_then_sigterm_to_the_group_stop_and_resume_exactly(
         config, reference, tmp_path):
     _chain(config, tmp_path / "out", reference,
            [(signal.SIGINT, False), (signal.SIGTERM, True)])
+
+
+def test_editing_the_list_reruns_only_new_points_and_reports_stale_folders(
+        config, reference, tmp_path, capsys):
+    import shutil
+
+    from granmix.campaign.sweep import plan
+    from granmix.config.sweep import SweepConfig
+
+    ref_out, ref_table = reference
+    out = tmp_path / "out"
+    shutil.copytree(ref_out, out)
+    stale = out / "runs" / "00_I0.3_0123456789"  # e.g. a folder of the position-named layout
+    stale.mkdir()
+    (stale / "run.json").write_text("{}")
+    mtimes = {p.name: (p / "snapshots.h5").stat().st_mtime_ns
+              for p in (out / "runs").iterdir() if p != stale}
+
+    def edited(**change):
+        doc = json.loads(json.dumps(SWEEP))
+        for key, value in change.items():
+            doc[key] = {**doc[key], **value}
+        return SweepConfig.from_dict(doc)
+
+    # a point inserted in front, the others reordered: only the new one is to run
+    status = {p.name: s for p, _, s in plan(edited(sweep={"inertial_numbers": [0.4, 0.5, 0.3]}),
+                                            out)}
+    assert sorted(status.values()) == ["complete", "complete", "missing"]
+    # another checkpoint cadence computes the same: nothing to run
+    assert {s for _, _, s in plan(edited(checkpoint={"every_steps": 5000}), out)} == \
+        {"complete"}
+    table = run_sweep(edited(sweep={"inertial_numbers": [0.5, 0.3]}), out, workers=2)
+    err = capsys.readouterr().err
+    assert f"stale: runs/{stale.name} is no point of this sweep" in err
+    assert json.loads((out / "sweep_status.json").read_text())["stale"] == [stale.name]
+    assert f"stale: runs/{stale.name}" in (out / "sweep.log").read_text()
+    assert (stale / "run.json").read_text() == "{}"  # left as it was
+    pd.testing.assert_frame_equal(table, ref_table)  # nothing rerun, stale not read
+    assert {p.name: (p / "snapshots.h5").stat().st_mtime_ns
+            for p in (out / "runs").iterdir() if p != stale} == mtimes
