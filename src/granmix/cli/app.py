@@ -41,7 +41,16 @@ def _register():
     # Sub-command modules register themselves on ``app`` when imported.
     import granmix.cli.calibrate  # noqa: F401
     import granmix.cli.campaign  # noqa: F401
-    from granmix.cli import analysis, bench, flow, predict, report, run, sweep  # noqa: F401
+    from granmix.cli import (  # noqa: F401
+        analysis,
+        bench,
+        export,
+        flow,
+        predict,
+        report,
+        run,
+        sweep,
+    )
 
 
 # Options that take several values after one flag (``--I 1e-3 1e-2 0.1``). Click options
