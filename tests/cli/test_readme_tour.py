@@ -24,8 +24,8 @@ README = Path(__file__).resolve().parents[2] / "README.md"
 CLI = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
        "sys.exit(main(sys.argv[1:]))"]
 # What the test prepares or runs elsewhere, by sub-command: a new tour row must be added here.
-KNOWN = {"predict", "run", "cg", "sweep", "fit", "figures", "campaign", "calibrate", "report",
-         "flow", "demo", "--version"}
+KNOWN = {"predict", "run", "cg", "sweep", "fit", "export", "export-rheology", "figures",
+         "campaign", "calibrate", "report", "flow", "demo", "--version"}
 
 
 def tour_commands() -> list[str]:
@@ -91,6 +91,7 @@ def test_every_tour_command_runs_as_written(tmp_path):
     assert any((tmp_path / "d").rglob("*.png"))
     assert (tmp_path / "c" / "coefficients.toml").is_file()
     assert (tmp_path / "report.html").is_file()
+    assert any((tmp_path / "r").rglob("*.vtp")) or any((tmp_path / "r").rglob("*.vtk"))
 
 
 @pytest.mark.slow
