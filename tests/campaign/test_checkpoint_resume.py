@@ -14,15 +14,14 @@ import numpy as np
 import pytest
 import tomli_w
 
-from granmix.campaign import experiment
 from granmix.campaign.checkpoint import checkpoint_paths, read_checkpoint
-from granmix.campaign.experiment import run_experiment
+from granmix.campaign.experiment import RunHooks, run_experiment
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.snapshots import OutputPathError, open_snapshots
 
 # compaction chunks of 1534 steps (LE) and 2301 (plane): longer than a segment of
-# experiment.SEGMENT_STEPS, so checkpoints also fall inside chunks
+# granmix.protocol.machine.SEGMENT_STEPS, so checkpoints also fall inside chunks
 PROTOCOL = {"compaction_time": 10.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
             "steady_rel_tol": 0.5, "max_transient_strain": 0.3}
 TINY_LE = {"seed": 3, "cell": {"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0,
@@ -38,26 +37,20 @@ TINY_PLANE = {**TINY_LE, "cell": {"length_x": 4.0, "length_z": 4.0, "bed_height"
 # its k-th checkpoint: the process dies with no clean-up at all, like kill -9.
 DRIVER = """
 import os, signal, sys
-from granmix.campaign import experiment as ex
+from granmix.campaign.experiment import RunHooks, run_experiment
 from granmix.config.run import load_run_config
 config, out, kill_after = sys.argv[1], sys.argv[2], sys.argv[3]
 what, k = kill_after.split(":") if ":" in kill_after else ("step", kill_after)
 calls = [0]
-def counting(function):
-    def then_maybe_die(*args, **kwargs):
-        result = function(*args, **kwargs)
-        calls[0] += 1
-        if calls[0] == int(k):
-            os.kill(os.getpid(), signal.SIGKILL)
-        return result
-    return then_maybe_die
-if what == "step":
-    ex.ShearRun.step = counting(ex.ShearRun.step)
-else:
-    ex.write_checkpoint = counting(ex.write_checkpoint)
+def then_maybe_die(*args):
+    calls[0] += 1
+    if calls[0] == int(k):
+        os.kill(os.getpid(), signal.SIGKILL)
+hooks = RunHooks(after_step=then_maybe_die) if what == "step" else \
+    RunHooks(after_checkpoint=then_maybe_die)
 print("started", flush=True)
-ex.run_experiment(load_run_config(config), out, threads=1, quiet=True,
-                  resume=len(sys.argv) > 4)
+run_experiment(load_run_config(config), out, threads=1, quiet=True, resume=len(sys.argv) > 4,
+               hooks=hooks)
 """
 
 
@@ -72,21 +65,12 @@ def _reference(tmp_path_factory, data):
     (whether each fell inside a chunk)."""
     out = tmp_path_factory.mktemp("reference")
     calls, checkpoints = [], []
-    step, write = experiment.ShearRun.step, experiment.write_checkpoint
-
-    def counted(self, open_writer):
-        step(self, open_writer)
-        calls.append((self.phase, self.sim.step_count))
-
-    def spied(folder, sequence, engine, protocol, config, keep):
-        checkpoints.append(protocol["pending"] is not None)
-        return write(folder, sequence, engine, protocol, config, keep=keep)
-
-    experiment.ShearRun.step, experiment.write_checkpoint = counted, spied
-    try:
-        info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True)
-    finally:
-        experiment.ShearRun.step, experiment.write_checkpoint = step, write
+    hooks = RunHooks(
+        after_step=lambda run: calls.append((run.phase, run.driver.simulation.step_count)),
+        after_checkpoint=lambda path, protocol: checkpoints.append(
+            protocol["pending"] is not None))
+    info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True,
+                          hooks=hooks)
     return out, info, calls, checkpoints
 
 

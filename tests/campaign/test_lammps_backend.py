@@ -31,6 +31,8 @@ def _config(seed: int, window: float = 3.0) -> RunConfig:
         "protocol": {"compaction_time": 10.0, "ramp_strain": 0.1, "steady_window_strain": 0.5,
                      "steady_rel_tol": 0.2, "max_transient_strain": 1.0},
         "sampling": {"interval_strain": 0.1, "window_strain": window},
+        # What LAMMPS honours (fix nve/sphere, rotated springs); the numba engine runs the same.
+        "engine": {"integrator": "velocity_verlet", "contact": {"history": "projected"}},
     })
 
 
@@ -56,8 +58,8 @@ def test_bulk_mu_and_phi_agree_between_engines(runs, key):
     a, sa = pooled([s for _, s, _ in runs["numba"]], key)
     b, sb = pooled([s for _, s, _ in runs["lammps"]], key)
     # 3 combined standard errors: a two-sided 0.3 % false alarm for independent runs. The
-    # engines differ only by integrator and tangential-history rotation (script.py), both
-    # O(dt) / O(delta_n/d) effects, far below these errors. A wrong damping or friction
+    # engines run the same integrator and spring rule and differ only by the contact point
+    # (script.py), an O(delta_n/d) effect far below these errors. A wrong damping or friction
     # translation moves phi by > 0.01 and mu by > 0.05 at I = 0.1.
     assert abs(a - b) < 3.0 * np.hypot(sa, sb), (key, a, sa, b, sb)
     assert sa < 0.05 * abs(a) and sb < 0.05 * abs(b)  # the comparison is not vacuous
@@ -66,7 +68,7 @@ def test_bulk_mu_and_phi_agree_between_engines(runs, key):
 def test_lammps_box_holds_the_pressure(runs):
     for info, _, out in runs["lammps"]:
         # The servo's own measure, the mean over the sampling window: within 2 %.
-        assert abs(info["plate_normal_stress"] / P - 1.0) < 0.02, info["plate_normal_stress"]
+        assert abs(info["box_normal_stress"] / P - 1.0) < 0.02, info["box_normal_stress"]
         # Independently, sigma_yy from the snapshots (kinetic + contact, compression positive):
         values = []
         with open_snapshots(out / "snapshots.h5") as snaps:
@@ -88,7 +90,7 @@ def test_two_mpi_ranks_write_the_native_schema(runs, tmp_path):
     info = run_lammps_experiment(_config(SEEDS[0], window=0.3), out, mpi=2)
     assert info["engine"]["mpi_ranks"] == 2
     native_info, _, native_out = runs["numba"][0]
-    assert set(native_info) <= set(info)
+    assert set(native_info) == set(info)
     assert snapshot_schema(out / "snapshots.h5") == snapshot_schema(native_out / "snapshots.h5")
     with open_snapshots(out / "snapshots.h5") as snaps:
         assert len(snaps) == info["n_snapshots"]

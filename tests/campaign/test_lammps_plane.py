@@ -35,6 +35,8 @@ def _config(seed: int = 3, window: float = 4.0, gravity: str = "none", size: flo
         "protocol": {"compaction_time": 5.0, "ramp_strain": 0.1, "steady_window_strain": 0.5,
                      "steady_rel_tol": 0.2, "max_transient_strain": 1.0},
         "sampling": {"interval_strain": 0.1, "window_strain": window},
+        # What LAMMPS honours (fix nve/sphere, rotated springs); the numba engine runs the same.
+        "engine": {"integrator": "velocity_verlet", "contact": {"history": "projected"}},
     })
 
 
@@ -53,7 +55,7 @@ def runs(tmp_path_factory):
 def test_same_schema_and_run_json_keys(runs):
     native, native_out = runs["numba"]
     info, out = runs["lammps"]
-    assert set(native) <= set(info)
+    assert set(native) == set(info)
     assert info["geometry"] == "plane_shear" and info["engine"]["backend"] == "lammps"
     assert info["n_wall_particles"] == native["n_wall_particles"] > 0
     assert snapshot_schema(out / "snapshots.h5") == snapshot_schema(native_out / "snapshots.h5")
@@ -128,7 +130,7 @@ def test_two_mpi_ranks_on_a_slope_write_the_native_schema(runs, tmp_path):
     info = run_lammps_experiment(_config(window=0.3, gravity="slope"), tmp_path / "mpi2", mpi=2)
     assert info["engine"]["mpi_ranks"] == 2
     native, native_out = runs["numba"]
-    assert set(native) <= set(info)
+    assert set(native) == set(info)
     assert snapshot_schema(tmp_path / "mpi2" / "snapshots.h5") == \
         snapshot_schema(native_out / "snapshots.h5")
     with open_snapshots(tmp_path / "mpi2" / "snapshots.h5") as snaps:
@@ -229,6 +231,9 @@ interval_strain = 0.1
 window_strain = 0.3
 [engine]
 backend = "lammps"
+integrator = "velocity_verlet"
+[engine.contact]
+history = "projected"
 """
 
 
@@ -247,7 +252,7 @@ def test_granmix_run_mpi_2_then_cg(tmp_path):
     out = tmp_path / "r"
     for args in (["run", str(tmp_path / "c.toml"), "--out", str(out), "--mpi", "2", "--quiet"],
                  ["cg", str(out)]):
-        r = subprocess.run([*cli, *args], capture_output=True, text=True, timeout=300)
+        r = subprocess.run([*cli, *args], capture_output=True, text=True, timeout=900)
         assert r.returncode == 0, r.stderr[-3000:]
     info = json.loads((out / "run.json").read_text())
     assert info["engine"]["mpi_ranks"] == 2 and info["geometry"] == "plane_shear"

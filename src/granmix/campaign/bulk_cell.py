@@ -1,4 +1,4 @@
-"""The Lees-Edwards bulk cell at constant pressure (SPEC.md section 4, the wall-free
+"""The Lees-Edwards bulk cell at constant pressure (docs/cells.md#lees-edwards, the wall-free
 alternative): homogeneous simple shear of a fully periodic box whose height a
 :class:`granmix.engine.BoxServo` rescales affinely to hold sigma_yy = P.
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granmix.campaign.cell import CellCounts, new_simulation
+from granmix.campaign.cell import NumbaCell, new_simulation
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.engine import Boundary, BoxServo, Simulation, State
@@ -24,9 +24,10 @@ SERVO_SAMPLES_PER_CHUNK = 50  # sigma_yy read this many times per chunk for its 
 
 
 @dataclass
-class BulkCell(CellCounts):
-    """The built Lees-Edwards system and what the protocol needs of it."""
+class BulkCell(NumbaCell):
+    """The built Lees-Edwards system, a protocol driver (stresses of the box servo)."""
 
+    surface = "box"
     simulation: Simulation
     mixture: Mixture
     cfg: RunConfig
@@ -54,12 +55,6 @@ class BulkCell(CellCounts):
             box_servo=BoxServo(pressure=self.cfg.state.pressure))
         return self.simulation
 
-    def run_chunk(self, n_steps: int) -> dict:
-        """Run; the chunk mean of the servo's measured sigma_yy [Pa] (no plate: shear NaN)."""
-        self.begin_chunk(n_steps)
-        self.advance(n_steps)
-        return self.end_chunk()
-
     # A chunk in parts (checkpoints inside long chunks): begin, advance(k) by segment(n)
     # steps at most, end. Parts are whole multiples of the sampling interval, so sigma_yy is
     # read after the same steps as in one run(n) call; the readings so far are chunk_state().
@@ -76,7 +71,8 @@ class BulkCell(CellCounts):
                             every=self._every)
 
     def end_chunk(self) -> dict:
-        return {"normal_stress": float(np.mean(self._samples)), "shear_stress": float("nan")}
+        """The chunk mean of the servo's measured sigma_yy [Pa]."""
+        return {"normal_stress": float(np.mean(self._samples))}
 
     def chunk_state(self) -> dict:
         return {"samples": list(self._samples)}

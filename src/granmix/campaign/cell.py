@@ -1,4 +1,4 @@
-"""Build the engine system of a RunConfig: the plane-shear cell of SPEC.md section 4.
+"""Build the engine system of a RunConfig: the plane-shear cell (docs/cells.md#plane-shear).
 
 The geometry is :class:`granmix.setup.PlaneShearCell` (rough frozen-grain plates, a loose bed
 sized so that the compacted bed is about ``bed_height`` thick); here it becomes an engine
@@ -27,10 +27,12 @@ from granmix.engine import (
 )
 from granmix.engine.timestep import DT_FACTOR
 from granmix.materials import Mixture
+from granmix.protocol import ENGINES
 from granmix.setup import PlaneShearCell
 from granmix.setup.state import GROUP_BOTTOM_PLATE, GROUP_TOP_PLATE
+from granmix.snapshots import SnapshotWriter
 
-APPROACH_SPEED_FACTOR = 0.5  # servo terminal speed v_c = 0.5 sqrt(P / rho_s) (see experiment)
+APPROACH_SPEED_FACTOR = 0.5  # servo speed v_c = 0.5 sqrt(P / rho_s) (Cell.servo)
 GROUP_BOTTOM, GROUP_TOP = 0, 1
 # Disc area fraction of each plate layer: dense enough that no grain passes (holes are smaller
 # than d_min), loose enough that random relaxation always converges in a small cell.
@@ -39,7 +41,8 @@ SHEAR_DAMPING_FRACTION = 0.1  # servo damping in shear / in compaction (see Cell
 
 
 def gravity_vector(cfg: RunConfig) -> np.ndarray:
-    """g [m/s^2]: zero, (0, -g, 0), or tilted by the slope angle towards +x (SPEC.md 4)."""
+    """g [m/s^2]: zero, (0, -g, 0), or tilted by the slope angle towards +x
+    (docs/cells.md#gravity)."""
     c = cfg.cell
     if c.gravity == "none":
         return np.zeros(3)
@@ -80,8 +83,56 @@ def new_simulation(cfg: RunConfig, mixture: Mixture, state: State, boundary: Bou
     return sim
 
 
-class CellCounts:
-    """What every cell tells the protocol about its grains (needs ``mixture``, ``simulation``)."""
+class SnapshotSink:
+    """Writes a run's snapshots to ``path``: snapshot 0 starts the file (``attrs`` on it), a
+    later first one (a run resumed during sampling) appends to it."""
+
+    def __init__(self, path, attrs: dict):
+        self.path, self.attrs = path, attrs
+        self.writer: SnapshotWriter | None = None
+
+    def write(self, index: int, frame) -> None:
+        if self.writer is None:
+            first = index == 0
+            self.writer = SnapshotWriter(self.path, self.attrs if first else None,
+                                         mode="w" if first else "a")
+        self.writer.write(frame)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            writer, self.writer = self.writer, None
+            writer.close()
+
+
+class NumbaCell:
+    """What every numba cell offers the protocol besides its geometry (a
+    :class:`granmix.protocol.Driver`; needs ``mixture``, ``simulation`` and, to take
+    snapshots, ``sink``)."""
+
+    capabilities = ENGINES["numba"]
+    granularity = 1
+    sink: SnapshotSink | None = None
+
+    @property
+    def dt(self) -> float:
+        return self.simulation.dt
+
+    def time(self) -> float:
+        return self.simulation.time
+
+    def contact_number(self) -> float:
+        return self.simulation.mean_contact_number()
+
+    def snapshot(self, index: int) -> None:
+        self.sink.write(index, self.snapshot_frame(self.simulation.frame()))
+
+    # A chunk in parts (checkpoints inside long chunks): begin, advance(k) any number of times
+    # by segment(n) steps at most, end.
+    def segment(self, n_steps: int, at_most: int) -> int:
+        return at_most
+
+    def advance(self, n_steps: int) -> None:
+        self.simulation.run(n_steps)
 
     @property
     def D43(self) -> float:
@@ -101,9 +152,10 @@ class CellCounts:
 
 
 @dataclass
-class Cell(CellCounts):
-    """The built system and what the protocol needs to know about it."""
+class Cell(NumbaCell):
+    """The built plane-shear system, a protocol driver (stresses on the top plate)."""
 
+    surface = "plate"
     simulation: Simulation | None
     mixture: Mixture
     area: float
@@ -117,11 +169,14 @@ class Cell(CellCounts):
     def servo(self, phase: str) -> PressureServo:
         """The top plate's pressure servo for a protocol phase.
 
-        Compaction: damping c = P A / v_c, so the plate approaches the loose bed at most at
-        v_c = 0.5 sqrt(P / rho_s), with the plate's own mass. Shear: c / 10, because the
-        time-mean force on the plate is P A + c <v_y> (+ M dv/T): a small c keeps the pressure
-        error from the bed's dilatancy fluctuations small, and the grains' dashpots damp the
-        plate's motion anyway. The plate's inertia is its grains' mass.
+        The damped rigid-body law ``M dv_y/dt = F_y + P A - c v_y``. Compaction: damping
+        c = P A / v_c, so the plate approaches the loose bed at most at v_c = 0.5 sqrt(P /
+        rho_s), slow enough that no impact overlaps the grains by more than ~0.4 % of d
+        (v_c sqrt(m / k_n) / d = 0.5 / sqrt(kappa) for k_n = kappa P d); whatever c, the mean
+        force equals P A when the mean velocity vanishes: <F_y> / (P A) - 1 = <v_y> / v_c.
+        Shear: c / 10, because the time-mean force on the plate is P A + c <v_y> (+ M dv/T): a
+        small c keeps the pressure error from the bed's dilatancy fluctuations small, and the
+        grains' dashpots damp the plate's motion anyway. The plate's inertia is its grains' mass.
         """
         P = self.cfg.state.pressure
         v_c = APPROACH_SPEED_FACTOR * math.sqrt(P / self.mixture.rho_s)
@@ -163,7 +218,6 @@ class Cell(CellCounts):
             max_overlap_fraction=self.cfg.engine.max_overlap_fraction)
         return self.simulation
 
-
     def _face_y(self, ids, all_ids, y) -> float:
         return float(y[np.isin(all_ids, ids)].mean())
 
@@ -185,25 +239,13 @@ class Cell(CellCounts):
         """Top-plate x velocity [m/s]."""
         self.simulation.set_group_velocity("top", vx=V)
 
-    def run_chunk(self, n_steps: int) -> dict:
-        """Run; chunk means of the plate's normal and shear stress [Pa] (grains on the plate)."""
-        self.begin_chunk(n_steps)
-        self.advance(n_steps)
-        return self.end_chunk()
-
-    # A chunk in parts (checkpoints inside long chunks): begin, advance(k) any number of times
-    # by segment(n) steps at most, end. The running force sum is the engine's group
-    # accumulator, part of its exported state, so chunk_state() has nothing to add.
+    # The chunk's running force sum is the engine's group accumulator, part of its exported
+    # state, so chunk_state() has nothing to add.
     def begin_chunk(self, n_steps: int) -> None:
         self.simulation.group_mean_force("top", reset=True)
 
-    def segment(self, n_steps: int, at_most: int) -> int:
-        return at_most
-
-    def advance(self, n_steps: int) -> None:
-        self.simulation.run(n_steps)
-
     def end_chunk(self) -> dict:
+        """Chunk means of the plate's normal and shear stress [Pa] (grains on the plate)."""
         force = self.simulation.group_mean_force("top", reset=True)
         return {"normal_stress": force[1] / self.area, "shear_stress": abs(force[0]) / self.area}
 
@@ -237,8 +279,7 @@ def build_cell(cfg: RunConfig, *, threads: int | None = None) -> Cell:
     """The plane-shear cell of ``cfg`` as an engine Simulation (not yet compacted)."""
     if cfg.cell.kind != "plane_shear":
         raise InputError("cell.kind", cfg.cell.kind,
-                         "'plane_shear' (the Lees-Edwards constant-pressure cell is not "
-                         "available yet: the engine has no box-height servo)")
+                         "'plane_shear' (build a Lees-Edwards box with build_bulk_cell)")
     mixture = cfg.mixture.to_mixture()
     c = cfg.cell
     D = mixture.D43
@@ -268,5 +309,4 @@ def build_cell(cfg: RunConfig, *, threads: int | None = None) -> Cell:
     return cell
 
 
-_INTEGRATORS = {"symplectic_euler": "euler", "velocity_verlet": "verlet"}
 _INTEGRATORS = {"symplectic_euler": "euler", "velocity_verlet": "verlet"}

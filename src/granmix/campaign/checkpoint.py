@@ -1,4 +1,5 @@
-"""Checkpoint files of a run (issue 8): write atomically, keep the newest few, read with checks.
+"""Checkpoint files of a run (docs/protocol.md#checkpoints): written atomically, the newest
+few kept, read with checks.
 
 A checkpoint ``DIR/checkpoints/ckpt-NNNNNN.h5`` holds everything a run needs to continue
 bit-identically (same thread count):
@@ -286,7 +287,7 @@ def comparable_config(config: dict) -> dict:
 
 def resume_run(run, config: dict, folder, snapshots, threads: int | None) -> int:
     """Load the newest usable checkpoint of ``folder`` into ``run`` (a
-    :class:`granmix.campaign.experiment.ShearRun` of the resolved ``config``); returns its
+    :class:`granmix.protocol.ProtocolRun` of the resolved ``config``); returns its
     sequence number.
 
     Usable: intact, of this config (the checkpoint cadence and thread count may change),
@@ -304,7 +305,7 @@ def resume_run(run, config: dict, folder, snapshots, threads: int | None) -> int
                                                          f"(differs in {keys})")
         protocol = dict(ckpt.protocol)
         try:
-            run.cell.restore_simulation(ckpt.engine, protocol.pop("servo_phase"),
+            run.driver.restore_simulation(ckpt.engine, protocol.pop("servo_phase"),
                                         threads or int(ckpt.engine["threads"]))
             run.load_progress(protocol)
         except (KeyError, ValueError) as exc:  # written by another version of granmix

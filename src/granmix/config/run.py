@@ -8,7 +8,6 @@ writes its resolved config (every default filled in) into ``run.json``.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Literal
 
@@ -16,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from granmix.config.errors import format_validation_error
 from granmix.config.mixture import ConfigFileError, MixtureConfig, read_toml
+from granmix.protocol.capabilities import refusal
 
 
 class _Section(BaseModel):
@@ -199,16 +199,16 @@ class RunConfig(_Section):
         if self.engine.backend == "numba" and self.engine.mpi != 1:
             raise ValueError("engine.mpi > 1 needs engine.backend = 'lammps' (the numba engine "
                              "uses threads: engine.threads)")
+        e = self.engine
+        problem = refusal(e.backend, integrator=e.integrator, history=e.contact.history,
+                          mew_r=e.contact.mew_r, clamp_normal=e.contact.clamp_normal)
+        if problem is not None:
+            raise ValueError(problem)
         return self
 
     def resolved(self) -> dict:
         """The config with every default filled in, JSON-ready."""
         return self.model_dump(mode="json", by_alias=True)
-
-
-def inertial_time(D43: float, rho_s: float, P: float) -> float:
-    """t_p = D43 sqrt(rho_s / P) [s], the time scale of the inertial number."""
-    return D43 * math.sqrt(rho_s / P)
 
 
 def load_run_config(path: str | Path) -> RunConfig:

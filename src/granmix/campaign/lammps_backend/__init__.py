@@ -1,8 +1,9 @@
 """LAMMPS as a second engine of the protocol (``engine.backend = "lammps"``).
 
 :func:`run_lammps_experiment` runs a RunConfig's cell in LAMMPS (on ``mpi`` MPI ranks): the
-plane-shear cell (frozen bottom plate, rigid servo-driven top plate, gravity; plane.py) or the
-Lees-Edwards bulk cell (protocol.py), and writes the same outputs as the numba engine:
+plane-shear cell (frozen bottom plate, rigid servo-driven top plate, gravity; plane_driver.py)
+or the Lees-Edwards bulk cell (bulk_driver.py), both run by :mod:`granmix.protocol` inside the
+LAMMPS ranks (protocol.py), and writes the same outputs as the numba engine:
 ``snapshots.h5`` in granmix's format and ``run.json`` with the same keys, so coarse graining,
 fits and figures do not care which engine ran. Needs the optional ``lammps`` and ``mpich``
 wheels (``pip install 'granmix[lammps]'``).
@@ -12,7 +13,7 @@ from granmix.campaign.lammps_backend.env import lammps_status, mpiexec, preload_
 
 
 def __getattr__(name):
-    # Lazy: the in-LAMMPS driver (protocol.py, on every MPI rank) imports this package too.
+    # Lazy: the in-rank entry point (protocol.py, on every MPI rank) imports this package too.
     if name == "run_lammps_experiment":
         from granmix.campaign.lammps_backend.run import run_lammps_experiment
 

@@ -83,16 +83,15 @@ def plane_bench_config(seed: int = 1) -> RunConfig:
 
 
 def plane_bench_cell(cfg: RunConfig, threads: int = 2) -> tuple[Cell, float]:
-    """The cell of ``cfg`` after the numba engine's compaction and ramp (ShearRun's own
+    """The cell of ``cfg`` after the numba engine's compaction and ramp (the protocol's own
     phases), and the top-plate speed V [m/s]."""
     from granmix.campaign.cell import build_cell
-    from granmix.campaign.experiment import ShearRun
-    from granmix.campaign.progress import RunProgress
+    from granmix.protocol import ProtocolRun, ProtocolSpec
 
     cell = build_cell(cfg, threads=threads)
-    run = ShearRun(cfg, cell, RunProgress(quiet=True))
+    run = ProtocolRun(ProtocolSpec.from_run_config(cfg, cell.D43, cell.rho_s), cell)
     while run.phase != "transient":
-        run.step(None)
+        run.step()
     return cell, run.V_target
 
 

@@ -8,7 +8,7 @@ dist dx dy dz fx fy fz p1 p2 p3 cutoff radius``): the pairs with r < R_i + R_j; 
 central (fx, fy, fz) + tangential (p1, p2, p3); branch x_j - x_i, the Lees-Edwards minimum
 image of the folded positions in the snapshot's box (LAMMPS' own dx dy dz of a pair across y lag
 the box by one step of fix deform: its ghosts were placed before the step's box change); contact
-point on the radical plane (SPEC.md section 3), x_i + a_i n with
+point on the radical plane (docs/contact-law.md), x_i + a_i n with
 a_i = r/2 + (R_i^2 - R_j^2) / (2 r), next to i's folded position.
 
 The force LAMMPS reports here is the pair's ``single()`` evaluated at the end of the step, with the

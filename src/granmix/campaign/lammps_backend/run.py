@@ -1,15 +1,15 @@
 """One experiment of a RunConfig on LAMMPS: the same initial state, law, dt and protocol as the
 numba engine, the same outputs (``snapshots.h5``, ``run.json``).
 
-Both cells: the Lees-Edwards bulk cell (protocol.py, box-height servo in segments) and the
-plane-shear cell (plane.py: frozen bottom plate, rigid top plate with granmix's damped servo,
-gravity; script.py ``plane_setup_commands``).
+Both cells: the Lees-Edwards bulk cell (bulk_driver.py, box-height servo in segments) and the
+plane-shear cell (plane_driver.py: frozen bottom plate, rigid top plate with granmix's damped
+servo, gravity; script.py ``plane_setup_commands``). The job file carries the protocol spec
+(:class:`granmix.protocol.ProtocolSpec`); the ranks run :class:`granmix.protocol.ProtocolRun`.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import subprocess
@@ -28,13 +28,15 @@ from granmix.campaign.lammps_backend import script
 from granmix.campaign.lammps_backend.dumps import ID_OFFSET, read_plane_snapshot, read_snapshot
 from granmix.campaign.lammps_backend.env import lammps_status, mpiexec
 from granmix.campaign.lammps_backend.script import pair_commands, setup_commands
-from granmix.config.run import RunConfig, inertial_time
+from granmix.campaign.record import run_record
+from granmix.config.run import RunConfig
 from granmix.core.errors import GranmixError, InputError
+from granmix.protocol import ProtocolSpec, refusal
 from granmix.setup.lammps_data import from_frame, write_lammps_data
 from granmix.snapshots import SnapshotWriter
 from granmix.snapshots.atomic import atomic_write_json, ensure_writable_dir
 
-SEGMENT_STEPS = 20  # fixed-volume segment between two box rescalings (see protocol.py)
+SEGMENT_STEPS = 20  # servo segment of the Lees-Edwards box (bulk_driver.py)
 SERVO_MODULUS = 10.0  # [P], as granmix.engine.BoxServo
 SERVO_TIME = 50.0  # [t_c], as granmix.engine.BoxServo
 TIMEOUT = 24 * 3600.0  # [s] for one LAMMPS job
@@ -54,12 +56,10 @@ def _write_state(cell, tmp: Path) -> tuple[Path, np.ndarray]:
 
 
 def _common(cfg: RunConfig, cell, tmp: Path) -> dict:
+    """What every job holds: the protocol, the time step and the files."""
     (tmp / "dumps").mkdir()
-    return {"pressure": cfg.state.pressure, "dt": cell.simulation.dt,
-            "t_p": inertial_time(cell.D43, cell.rho_s, cfg.state.pressure), "rho_s": cell.rho_s,
-            "D43": cell.D43, "inertial_number": cfg.state.inertial_number,
-            "top_speed": cfg.state.top_speed,
-            "protocol": cfg.protocol.model_dump(), "sampling": cfg.sampling.model_dump(),
+    spec = ProtocolSpec.from_run_config(cfg, cell.D43, cell.rho_s)
+    return {"cell": cfg.cell.kind, "protocol": spec.to_job(), "dt": cell.simulation.dt,
             "dump_folder": str(tmp / "dumps"), "log": str(tmp / "log.lammps"),
             "result": str(tmp / "result.json")}
 
@@ -77,7 +77,6 @@ def _plane_job(cfg: RunConfig, cell, tmp: Path) -> dict:
     pair_lines = pair_commands(sim.law, masses, per_pair=True)
     load = shear.direction * shear.pressure * shear.area
     return {
-        "cell": "plane_shear",
         "commands": script.plane_setup_commands(
             data_file, pair_lines, dt=sim.dt, skin=cfg.engine.skin * cell.mixture.d_min,
             groups=groups, load=load, damping=compaction.damping, gravity=cell.gravity),
@@ -90,18 +89,12 @@ def _job(cfg: RunConfig, cell, tmp: Path) -> dict:
     """The job of a Lees-Edwards bulk cell."""
     sim = cell.simulation
     data_file, masses = _write_state(cell, tmp)
-    P = cfg.state.pressure
-    (tmp / "dumps").mkdir()
     return {
         "commands": setup_commands(data_file, pair_commands(sim.law, masses), dt=sim.dt,
                                    skin=cfg.engine.skin * cell.mixture.d_min),
-        "pressure": P, "dt": sim.dt, "segment_steps": SEGMENT_STEPS,
-        "servo_modulus": SERVO_MODULUS * P, "servo_time": SERVO_TIME * sim.t_c,
-        "t_p": inertial_time(cell.D43, cell.rho_s, P), "rho_s": cell.rho_s, "D43": cell.D43,
-        "inertial_number": cfg.state.inertial_number,
-        "protocol": cfg.protocol.model_dump(), "sampling": cfg.sampling.model_dump(),
-        "dump_folder": str(tmp / "dumps"), "log": str(tmp / "log.lammps"),
-        "result": str(tmp / "result.json"),
+        "segment_steps": SEGMENT_STEPS,
+        "servo_modulus": SERVO_MODULUS * cfg.state.pressure, "servo_time": SERVO_TIME * sim.t_c,
+        **_common(cfg, cell, tmp),
     }
 
 
@@ -122,21 +115,25 @@ def _launch(job_file: Path, mpi: int, timeout: float) -> None:
 
 
 def run_lammps_experiment(cfg: RunConfig, out, *, mpi: int = 1, label: str = "",
-                          quiet: bool = True, timeout: float = TIMEOUT) -> dict:
+                          timeout: float = TIMEOUT) -> dict:
     """Run ``cfg`` on LAMMPS into ``out`` (snapshots.h5, run.json); returns run.json's content.
 
     Parameters
     ----------
-    cfg : a RunConfig, either cell (``plane_shear`` or ``lees_edwards``)
+    cfg : a RunConfig, either cell (``plane_shear`` or ``lees_edwards``), with settings LAMMPS
+        honours (the config validator checks them: granmix.protocol.capabilities)
     mpi : MPI ranks (``mpiexec -n mpi`` of the mpich wheel)
-    quiet : kept for the signature of :func:`granmix.campaign.experiment.run_experiment`
-        (LAMMPS runs silently; its log is not kept)
     """
     ok, why = lammps_status()
     if not ok:
         raise InputError("engine.backend", "lammps", f"an installed LAMMPS: {why}")
     if not (isinstance(mpi, int) and mpi >= 1):
         raise InputError("--mpi", mpi, "an integer >= 1")
+    e = cfg.engine
+    problem = refusal("lammps", integrator=e.integrator, history=e.contact.history,
+                      mew_r=e.contact.mew_r, clamp_normal=e.contact.clamp_normal)
+    if problem is not None:  # a config validated for the numba backend
+        raise InputError("engine", problem, "settings LAMMPS honours")
     out = ensure_writable_dir(Path(out))
     wall0 = time.monotonic()
     plane = cfg.cell.kind == "plane_shear"
@@ -153,34 +150,16 @@ def run_lammps_experiment(cfg: RunConfig, out, *, mpi: int = 1, label: str = "",
         dumps = Path(job["dump_folder"])
         read = _plane_reader(cell) if plane else read_snapshot
         with SnapshotWriter(snapshots, cell.snapshot_attrs(cfg), mode="w") as writer:
-            for k, meta in enumerate(result.pop("frames")):
+            for k, meta in enumerate(result["frames"]):
                 writer.write(read(dumps / f"atoms.{k}.txt", dumps / f"pairs.{k}.txt", meta))
-    sim = cell.simulation
-    engine = {"backend": "lammps", "mpi_ranks": result.pop("ranks"),
-              "integrator": "velocity_verlet", "history": "projected"}
-    if plane:
-        engine.update(pair_style="granular", top_plate="fix rigid single + addforce + viscous")
-        extra = {"chunk_stresses": result.pop("chunk_stresses")}
-    else:
-        engine["segment_steps"] = result.pop("segment_steps")
-        extra = {"plate_friction": None, "servo_stress_tail": result.pop("stress_log")[-200:]}
-    info = {
-        "complete": True, "label": label, "config": cfg.resolved(),
-        "versions": {"granmix": __version__, "numpy": np.__version__,
-                     "lammps": str(result.pop("lammps_version")),
-                     "python": platform.python_version()},
-        "engine": engine,
-        "seed": cfg.seed, "wall_time": time.monotonic() - wall0,
-        "target_inertial_number": cfg.state.inertial_number, "pressure": cfg.state.pressure,
-        "D43": cell.D43, "rho_s": cell.rho_s, "k_n": sim.law.k_n, "dt": sim.dt, "t_c": sim.t_c,
-        "n_particles": cell.n_free, "n_wall_particles": cell.n_frozen,
-        "geometry": cfg.cell.kind, "restarts": 0,
-        "particle_steps_per_second": cell.n_free * result.pop("sampling_steps")
-        / max(result.pop("sampling_wall"), 1e-9),
-        **extra, **result,
-    }
-    if not math.isfinite(info["pressure_error"]):
-        raise GranmixError("run: the measured normal stress is not finite during sampling")
+    engine = {"backend": "lammps", "integrator": cfg.engine.integrator,
+              "history": cfg.engine.contact.history, **result["engine"]}
+    versions = {"granmix": __version__, "numpy": np.__version__,
+                "lammps": str(result["lammps_version"]), "python": platform.python_version()}
+    info = run_record(cfg, cell, result["measured"], label=label, versions=versions,
+                      engine=engine, wall_time=time.monotonic() - wall0, restarts=0,
+                      sampling_steps=result["sampling_steps"],
+                      sampling_wall=result["sampling_wall"])
     atomic_write_json(out / "run.json", info)
     return info
 

@@ -3,7 +3,7 @@
 :func:`setup_commands` sets up the Lees-Edwards bulk cell, :func:`plane_setup_commands` the
 plane-shear cell (frozen bottom plate, rigid servo-driven top plate, gravity).
 
-Contact law (SPEC.md section 3) translated to LAMMPS:
+Contact law (docs/contact-law.md) translated to LAMMPS:
 
 - one phase-pair restitution (monodisperse, or ``contact.restitution`` given):
   ``pair_style gran/hooke/history k_n k_t gamma_n gamma_t xmu 1`` with the damping rates per
@@ -11,8 +11,8 @@ Contact law (SPEC.md section 3) translated to LAMMPS:
   ``gamma_t = etat_factor gamma_n``; ``k_t = kt_factor k_n``; ``dampflag = 1``. LAMMPS takes one
   gamma_n for every pair, so this is exact only when every pair has the same m* (one phase);
 - otherwise ``pair_style granular`` with ``hooke k_n e_ab damping coeff_restitution`` and
-  ``tangential linear_history k_t etat_factor mu_ab`` per type pair, which gives SPEC.md's
-  eta_n = 2 sqrt(m* k_n) |ln e| / sqrt(pi^2 + ln^2 e) for every pair (slower).
+  ``tangential linear_history k_t etat_factor mu_ab`` per type pair, which gives
+  docs/contact-law.md's eta_n = 2 sqrt(m* k_n) |ln e| / sqrt(pi^2 + ln^2 e) for every pair (slower).
 
 Departures from the numba engine (both kept small and documented in run.json's ``engine``):
 LAMMPS rotates the tangential spring into the tangent plane (granmix's ``history =
@@ -30,11 +30,11 @@ import numpy as np
 
 from granmix.core.errors import InputError
 
-# Names of the computes and fixes the protocol reads (see protocol.py).
+# Names of the computes and fixes the drivers read (bulk_driver.py, plane_driver.py).
 STRESS_SUM = "granmix_ssum"  # sum over atoms of the per-atom stress (yy, xy) [Pa m^3], negated P
 PAIR_LOCAL = "granmix_pl"
 PAIR_ATOMS = "granmix_pp"
-# Plane-shear cell (plane.py): groups, the top plate's contact force and the plates' faces.
+# Plane-shear cell (plane_driver.py): groups, the top plate's contact force and the plates' faces.
 BOTTOM, TOP, FLOW = "granmix_bottom", "granmix_top", "granmix_flow"
 TOP_FACE, BOTTOM_FACE = "granmix_topface", "granmix_botface"
 TOP_FORCE = "granmix_topf"  # sum of the contact forces on the top plate [N] (3,)
@@ -147,8 +147,8 @@ def plane_setup_commands(data_file: str | os.PathLike, pair_lines: list[str], *,
 
     Departure from the numba engine: against a top-plate grain, LAMMPS' pair styles take
     m* = m M / (m + M) with M the rigid body's mass (``fix rigid``), where granmix takes m
-    (infinite plate mass, SPEC.md 2); the dashpot of those pairs is sqrt(M / (m + M)) weaker:
-    1 % for a 48-grain plate, 0.1 % for 374. The bottom plate (``fix freeze``) has m* = m.
+    (infinite plate mass, docs/contact-law.md); the dashpot of those pairs is sqrt(M / (m + M))
+    weaker: 1 % for a 48-grain plate, 0.1 % for 374. The bottom plate (``fix freeze``) has m* = m.
     """
     n_top = len(groups[TOP])
     g = np.asarray(gravity, dtype=np.float64)
@@ -191,3 +191,15 @@ def plane_setup_commands(data_file: str | os.PathLike, pair_lines: list[str], *,
                      f"fix granmix_gravity {FLOW} gravity {_f(mag)} vector "
                      f"{_f(g[0] / mag)} {_f(g[1] / mag)} {_f(g[2] / mag)}")
     return lines
+
+
+ATOM_COLUMNS = "id type radius mass x y z vx vy vz omegax omegay omegaz"
+
+
+def write_snapshot_dumps(lmp, folder, k: int) -> None:
+    """Snapshot ``k`` as text dumps (both cells): atoms sorted by id, and the touching pairs
+    with their atom ids, in full precision; dumps.py reads them."""
+    lmp.command(f"write_dump all custom {folder}/atoms.{k}.txt {ATOM_COLUMNS} "
+                "modify sort id format float %.17g")
+    lmp.command(f"write_dump all local {folder}/pairs.{k}.txt c_{PAIR_ATOMS}[1] "
+                f"c_{PAIR_ATOMS}[2] c_{PAIR_LOCAL}[*] modify format float %.17g")

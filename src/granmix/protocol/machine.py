@@ -1,0 +1,227 @@
+"""The experiment protocol, written once for every cell and engine (docs/protocol.md).
+
+1. **Compact** under P with the shear off for ``compaction_time`` t_p, in COMPACTION_CHUNKS
+   chunks.
+2. **Start shear** (the driver switches servo, springs, ...), then **ramp** the drive V
+   linearly from 0 over ``ramp_strain`` in RAMP_CHUNKS chunks.
+3. **Transient**: chunks of ``steady_window_strain / STEADY_CHUNKS`` until the steady-state test
+   (:mod:`granmix.protocol.steady`) passes on the last STEADY_CHUNKS, or until
+   ``max_transient_strain`` (then ``steady`` is False).
+4. **Sample**: a snapshot at the start and after each chunk of one interval over the window.
+
+V is given or follows from the target inertial number with the gap after compaction
+(:meth:`ProtocolSpec.drive_speed`). The shear strain advances by V / gap x n dt per chunk of n
+steps (the gap after the chunk); a protocol length in strain needs V / gap > 0.
+
+The protocol advances by :meth:`ProtocolRun.step`, one chunk or one phase change at a time; a
+chunk runs in ``driver.advance`` calls of at most ``driver.segment(n, segment_steps)`` steps,
+and ``pause()`` (when set) is called between them and between steps: the safe points where a
+run may checkpoint or stop. The whole progress between two safe points is
+:meth:`checkpoint_state` plus the engine's state.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Callable
+
+from granmix.core.errors import GranmixError, InputError
+from granmix.protocol.driver import Driver
+from granmix.protocol.result import ProtocolResult
+from granmix.protocol.spec import ProtocolSpec
+from granmix.protocol.steady import STEADY_CHUNKS, is_steady
+
+COMPACTION_CHUNKS = 20
+RAMP_CHUNKS = 10
+#: Longest engine call inside a chunk [steps] (a driver with checkpoints; see Driver.segment).
+#: The split is the same in every run: it leaves positions and velocities alone, but sums the
+#: simulated time in other groupings (last-bit differences of the clock).
+SEGMENT_STEPS = 1000
+#: What the protocol carries across a restart besides the engine state (all JSON-able).
+PROGRESS_FIELDS = ("phase", "chunk", "V", "V_target", "gap", "strain", "history",
+                   "transient_start", "steady", "steady_strain", "steady_time", "every",
+                   "n_snap", "n_written", "stresses", "sampling_steps", "sampling_wall",
+                   "wall_time", "restarts")
+
+
+class ProtocolRun:
+    """The protocol's state machine around one :class:`~granmix.protocol.driver.Driver`.
+
+    ``on_chunk(phase, strain, normal_stress / P - 1)`` (optional) is told after each chunk;
+    ``pause()`` (optional) is called at every safe point.
+    """
+
+    def __init__(self, spec: ProtocolSpec, driver: Driver,
+                 on_chunk: Callable[[str, float, float], None] | None = None):
+        self.spec, self.driver, self.on_chunk = spec, driver, on_chunk
+        self.P = spec.pressure
+        self.t_p = spec.t_p
+        self.phase, self.chunk = "compaction", 0
+        self.V = self.V_target = 0.0
+        self.gap = driver.gap()
+        self.history: list[dict] = []
+        self.strain = self.transient_start = 0.0
+        self.steady, self.steady_strain, self.steady_time = False, 0.0, 0.0
+        self.every = self.n_snap = self.n_written = 0
+        self.stresses: list[dict] = []
+        self.sampling_steps, self.sampling_wall, self.wall_time = 0, 0.0, 0.0
+        self.restarts = 0
+        # A chunk cut at a safe point: {"n": steps, "done": steps, "cell": chunk_state()}
+        self.pending: dict | None = None
+        self.pause: Callable[[], None] | None = None
+        self.segment_steps = SEGMENT_STEPS
+        self._at_step_start: dict = {}
+
+    @property
+    def servo_phase(self) -> str:
+        """Which servo the cell has now ('compaction' until start_shear)."""
+        return "compaction" if self.phase == "compaction" else "shear"
+
+    # ------------------------------------------------------------------ progress
+    def progress_state(self) -> dict:
+        return copy.deepcopy({k: getattr(self, k) for k in PROGRESS_FIELDS})
+
+    def checkpoint_state(self) -> dict:
+        """The progress to store now: between steps, the current one; inside a chunk, the one
+        at the start of the step plus the chunk's own progress (the step is re-entered on
+        resume and continues the chunk where it was cut)."""
+        if self.pending is not None:
+            return {**self._at_step_start, "pending": copy.deepcopy(self.pending)}
+        return {**self.progress_state(), "pending": None}
+
+    def load_progress(self, state: dict) -> None:
+        for k in PROGRESS_FIELDS:
+            setattr(self, k, state[k])
+        self.pending = state.get("pending")
+
+    # ------------------------------------------------------------------ helpers
+    def steps_for_time(self, t: float) -> int:
+        return max(1, int(round(t / self.driver.dt)))
+
+    def shear_rate(self) -> float:
+        """V / gap [1/s] (0 without a gap)."""
+        return self.V / self.gap if self.gap > 0 else 0.0
+
+    def steps_for_strain(self, strain: float) -> int:
+        rate = self.shear_rate()
+        if rate <= 0:
+            raise InputError("state.top_speed / state.inertial_number", self.V,
+                             f"a drive with V / gap > 0 (gap {self.gap!r} m): a protocol "
+                             "length in strain needs a shear rate")
+        return self.steps_for_time(strain / rate)
+
+    def _whole(self, n_steps: int) -> int:
+        """n_steps rounded to the driver's granularity (at least one unit)."""
+        g = self.driver.granularity
+        return n_steps if g == 1 else max(1, round(n_steps / g)) * g
+
+    def _chunk(self, n_steps: int, phase: str) -> dict:
+        """Run n_steps in segments (``pause()`` between them); the chunk-mean stresses [Pa]."""
+        driver = self.driver
+        if self.pending is not None:  # resumed inside this chunk
+            if self.pending["n"] != n_steps:
+                raise GranmixError(f"resume: the checkpoint's chunk has {self.pending['n']} "
+                                   f"steps, the protocol now asks for {n_steps}")
+            done = int(self.pending["done"])
+            driver.load_chunk_state(n_steps, self.pending["cell"])
+        else:
+            done = 0
+            driver.begin_chunk(n_steps)
+        segment = driver.segment(n_steps, self.segment_steps)
+        while done < n_steps:
+            part = min(segment, n_steps - done)
+            driver.advance(part)
+            done += part
+            if done < n_steps and self.pause is not None:
+                self.pending = {"n": n_steps, "done": done, "cell": driver.chunk_state()}
+                self.pause()
+        self.pending = None
+        stress = driver.end_chunk()
+        self.gap = driver.gap()
+        self.strain += self.shear_rate() * n_steps * driver.dt
+        if self.on_chunk is not None:
+            self.on_chunk(phase, self.strain, stress["normal_stress"] / self.P - 1.0)
+        return stress
+
+    # ------------------------------------------------------------------ phases
+    def run_to_end(self) -> ProtocolResult:
+        """Step until done (``pause()`` before each step); the measurement."""
+        while self.phase != "done":
+            if self.pause is not None:
+                self.pause()
+            self.step()
+        return self.result()
+
+    def step(self) -> None:
+        """Advance the protocol by one chunk or one phase change."""
+        self._at_step_start = self.progress_state()
+        getattr(self, f"_step_{self.phase}")()
+
+    def _step_compaction(self):
+        if self.chunk < COMPACTION_CHUNKS:
+            total = self.steps_for_time(self.spec.compaction_time * self.t_p)
+            self._chunk(self._whole(max(1, total // COMPACTION_CHUNKS)), "compaction")
+            self.chunk += 1
+            return
+        self.driver.start_shear()
+        self.V_target = self.spec.drive_speed(self.gap)
+        self.phase, self.chunk, self.strain = "ramp", 0, 0.0
+
+    def _step_ramp(self):
+        """Ramp V linearly from 0 over ``ramp_strain`` in RAMP_CHUNKS steps."""
+        ramp = self.spec.ramp_strain
+        self.chunk += 1
+        self.V = self.V_target * self.chunk / RAMP_CHUNKS
+        if self.pending is None:  # resumed inside the chunk: the drive is in the engine state
+            self.driver.set_drive(self.V)
+        if ramp > 0:
+            self._chunk(self._whole(self.steps_for_strain(ramp / RAMP_CHUNKS)), "ramp")
+        if self.chunk == RAMP_CHUNKS:
+            self.phase, self.transient_start = "transient", self.strain
+
+    def _step_transient(self):
+        """Shear one chunk; steady once the last STEADY_CHUNKS chunks pass the test."""
+        s = self.spec
+        if self.strain - self.transient_start >= s.max_transient_strain:
+            self.phase, self.steady, self.steady_strain = "sampling_start", False, self.strain
+            return
+        n = self._whole(self.steps_for_strain(s.steady_window_strain / STEADY_CHUNKS))
+        stress = self._chunk(n, "transient")
+        self.history.append({"gap": self.gap, **self.driver.steady_series(stress)})
+        if is_steady(self.history, s.steady_rel_tol):
+            self.phase, self.steady, self.steady_strain = "sampling_start", True, self.strain
+
+    def _step_sampling_start(self):
+        s = self.spec
+        self.steady_time = self.driver.time()
+        every = (self.steps_for_strain(s.interval_strain) if s.interval_strain is not None
+                 else self.steps_for_time(s.interval_time))
+        self.every = self._whole(every)
+        window_steps = (self.steps_for_strain(s.window_strain) if s.window_strain is not None
+                        else self.steps_for_time(s.window_time))
+        self.n_snap = max(2, int(round(window_steps / self.every)))
+        self.driver.snapshot(0)
+        self.n_written, self.phase = 1, "sampling"
+
+    def _step_sampling(self):
+        if self.n_written >= self.n_snap:
+            self.phase = "done"
+            return
+        t0 = time.monotonic()
+        self.stresses.append(self._chunk(self.every, "sampling"))
+        self.sampling_steps += self.every
+        self.sampling_wall += time.monotonic() - t0
+        self.driver.snapshot(self.n_written)
+        self.n_written += 1
+
+    def result(self) -> ProtocolResult:
+        """The measurement (after the run is done)."""
+        return ProtocolResult(
+            surface=self.driver.surface, steady=self.steady, steady_strain=self.steady_strain,
+            steady_time=self.steady_time, top_speed=self.V_target, gap=self.gap,
+            n_snapshots=self.n_snap,
+            sampling_strain=(self.n_snap - 1) * self.every * self.driver.dt * self.shear_rate(),
+            chunk_stresses=self.stresses, mean_contact_number=self.driver.contact_number(),
+            pressure=self.P, sampling_steps=self.sampling_steps,
+            sampling_wall=self.sampling_wall)
