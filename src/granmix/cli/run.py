@@ -19,7 +19,9 @@ def run(
     force: bool = typer.Option(False, "--force", help="Overwrite a complete output."),
     resume: bool = typer.Option(False, "--resume",
                                 help="Continue from the newest valid checkpoint in DIR."),
-    threads: int = typer.Option(None, "--threads", help="numba threads (default: all cores)."),
+    threads: int = typer.Option(None, "--threads",
+                                help="numba threads (default: 1 per 2000 grains, at most the "
+                                     "cores numba may use)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
     mpi: int = typer.Option(None, "--mpi", help="MPI ranks for engine.backend = 'lammps'."),
 ):
@@ -37,13 +39,16 @@ def run(
         raise InputError("granmix run", None, "CONFIG.toml and --out DIR (or --example NAME)")
     from granmix.campaign.checkpoint import RunInterrupted
     from granmix.campaign.experiment import run_experiment
-    from granmix.config.run import load_run_config
+    from granmix.config.run import RunConfig, load_run_config
 
     cfg = load_run_config(config)
     if mpi is not None:
         if mpi < 1:
             raise InputError("--mpi", mpi, "an integer >= 1")
-        cfg.engine.mpi = mpi
+        # Validated again with the ranks in: the config's checks see them (numba has none).
+        data = cfg.resolved()
+        data["engine"]["mpi"] = mpi
+        cfg = RunConfig.model_validate(data)
     try:
         info = run_experiment(cfg, out, force=force, resume=resume, threads=threads,
                               quiet=quiet)

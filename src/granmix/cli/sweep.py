@@ -11,7 +11,7 @@ from granmix.cli.app import app
 
 @app.command()
 def sweep(
-    config: Path = typer.Argument(..., help="Sweep config TOML ([sweep] table + run config)."),
+    config: Path = typer.Argument(..., help="Sweep config TOML (\\[sweep] table + run config)."),
     out: Path = typer.Option(..., "--out", "-o", help="Sweep folder."),
     workers: int = typer.Option(None, "--workers", "-j", help="Parallel runs (default: cores)."),
     dask: str = typer.Option(None, "--dask", help="tcp://HOST:PORT or local:N (Dask cluster)."),
