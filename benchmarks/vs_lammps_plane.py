@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/vs_lammps_plane.py            # N = 4000 and 32000, ~5 minutes
     .venv/bin/python benchmarks/vs_lammps_plane.py --cases 4000
 
-Problem: the plane-shear cell of ``granmix.campaign.lammps_backend.bench.plane_bench_config``
+Problem: the plane-shear cell of ``_plane_bench.plane_bench_config``
 (monodisperse 5 mm grains, SPEC defaults: k_n = 1e4 P d, e = 0.6, mu_p = 0.53, dt = t_c / 50;
 P = 2 kPa, I = 0.1, no gravity). State: about 4000 flow grains between two rough plates of two
 frozen-grain layers (Lx = Lz = 14 D43, 18.4 D43 of bed), compacted and ramped by the numba
@@ -35,14 +35,14 @@ sys.path.insert(0, str(HERE))
 
 from _lammps_env import lammps_status  # noqa: E402
 from _lammps_shear import run_job  # noqa: E402
-from granmix.campaign.bench import machine_info  # noqa: E402
-from granmix.campaign.lammps_backend.bench import (  # noqa: E402
+from _plane_bench import (  # noqa: E402
     plane_bench_cell,
     plane_bench_config,
     plane_lammps_commands,
     tiled_plane_cell,
     time_numba_plane,
 )
+from granmix.campaign.bench import machine_info  # noqa: E402
 from vs_lammps import _ratios  # noqa: E402
 
 RESULTS = HERE / "results"

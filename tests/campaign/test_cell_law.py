@@ -2,7 +2,7 @@
 
 import pytest
 
-from granmix.campaign.cell import contact_law
+from granmix.campaign.cells import contact_law
 from granmix.config.mixture import ConfigFileError
 from granmix.config.run import RunConfig
 from granmix.engine.contact import models
@@ -37,8 +37,8 @@ def test_hertz_from_a_config_is_refused_with_the_way_to_use_it():
 @pytest.mark.parametrize("kind", ["plane_shear", "lees_edwards"])
 @pytest.mark.parametrize("factor", [50.0, 25.0])
 def test_time_step_is_t_c_over_dt_factor(kind, factor):
-    from granmix.campaign.bulk_cell import build_bulk_cell
-    from granmix.campaign.cell import build_cell
+    from granmix.campaign.cells.lees_edwards import build_bulk_cell
+    from granmix.campaign.cells.plane import build_cell
 
     cfg = RunConfig.model_validate({
         "state": {"inertial_number": 0.1}, "engine": {"dt_factor": factor},

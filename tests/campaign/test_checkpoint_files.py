@@ -8,8 +8,8 @@ import h5py
 import numpy as np
 import pytest
 
-from granmix.campaign import checkpoint as ck
-from granmix.campaign.bulk_cell import build_bulk_cell
+from granmix.campaign.cells.lees_edwards import build_bulk_cell
+from granmix.campaign.run import checkpoint as ck
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.snapshots import OutputPathError

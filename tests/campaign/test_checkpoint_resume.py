@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import tomli_w
 
-from granmix.campaign.checkpoint import checkpoint_paths, read_checkpoint
-from granmix.campaign.experiment import RunHooks, run_experiment
+from granmix.campaign.run.checkpoint import checkpoint_paths, read_checkpoint
+from granmix.campaign.run.experiment import RunHooks, run_experiment
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.snapshots import OutputPathError, open_snapshots
@@ -37,7 +37,7 @@ TINY_PLANE = {**TINY_LE, "cell": {"length_x": 4.0, "length_z": 4.0, "bed_height"
 # its k-th checkpoint: the process dies with no clean-up at all, like kill -9.
 DRIVER = """
 import os, signal, sys
-from granmix.campaign.experiment import RunHooks, run_experiment
+from granmix.campaign.run.experiment import RunHooks, run_experiment
 from granmix.config.run import load_run_config
 config, out, kill_after = sys.argv[1], sys.argv[2], sys.argv[3]
 what, k = kill_after.split(":") if ":" in kill_after else ("step", kill_after)
@@ -302,7 +302,7 @@ def test_checkpoint_of_another_engine_layout_falls_back(tmp_path, reference_le):
     ckpt = read_checkpoint(newest)
     engine = dict(ckpt.engine, x=ckpt.engine["x"][:-1])  # one particle short
     newest.unlink()
-    from granmix.campaign.checkpoint import write_checkpoint
+    from granmix.campaign.run.checkpoint import write_checkpoint
 
     write_checkpoint(out / "checkpoints", ckpt.sequence, engine, ckpt.protocol, ckpt.config)
     with h5py.File(newest, "r") as fh:  # a valid file: only the content does not fit
@@ -317,7 +317,7 @@ def test_checkpoint_of_another_engine_layout_falls_back(tmp_path, reference_le):
 # twice): the second one must stop it at once, with no temporary file and exit code 130.
 DOUBLE_CTRL_C = """
 import os, signal, sys
-from granmix.campaign import checkpoint as ck
+from granmix.campaign.run import checkpoint as ck
 from granmix.cli.app import main
 File, opened = ck.h5py.File, []
 def opening(*args, **kwargs):

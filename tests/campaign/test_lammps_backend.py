@@ -9,13 +9,13 @@ LAMMPS' pair/local sum to the forces LAMMPS applied.
 import numpy as np
 import pytest
 
-from granmix.campaign.lammps_backend.compare import pooled, snapshot_schema, summary
-from granmix.campaign.lammps_backend.env import lammps_status
+from granmix.campaign.backends.lammps.compare import pooled, snapshot_schema, summary
+from granmix.campaign.backends.lammps.env import lammps_status
 
 OK, WHY = lammps_status()
 pytestmark = pytest.mark.skipif(not OK, reason=f"the lammps extra is absent: {WHY}")
 
-from granmix.campaign.experiment import run_experiment  # noqa: E402
+from granmix.campaign.run.experiment import run_experiment  # noqa: E402
 from granmix.config.run import RunConfig  # noqa: E402
 from granmix.snapshots import open_snapshots  # noqa: E402
 
@@ -39,7 +39,7 @@ def _config(seed: int, window: float = 3.0) -> RunConfig:
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """{engine: [(run.json, summary.json, folder) per seed]}."""
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     root = tmp_path_factory.mktemp("engines")
     result = {"numba": [], "lammps": []}
@@ -84,7 +84,7 @@ def test_lammps_box_holds_the_pressure(runs):
 
 
 def test_two_mpi_ranks_write_the_native_schema(runs, tmp_path):
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     out = tmp_path / "mpi2"
     info = run_lammps_experiment(_config(SEEDS[0], window=0.3), out, mpi=2)
@@ -110,10 +110,10 @@ def test_two_mpi_ranks_write_the_native_schema(runs, tmp_path):
 
 def test_pair_local_forces_sum_to_the_forces_lammps_applied(tmp_path):
     """Sign and completeness of the contact forces read back (normal + tangential on i)."""
-    from granmix.campaign.bulk_cell import build_bulk_cell
-    from granmix.campaign.lammps_backend.dumps import read_snapshot
-    from granmix.campaign.lammps_backend.env import preload_mpi
-    from granmix.campaign.lammps_backend.run import _job
+    from granmix.campaign.backends.lammps.dumps import read_snapshot
+    from granmix.campaign.backends.lammps.env import preload_mpi
+    from granmix.campaign.backends.lammps.run import _job
+    from granmix.campaign.cells.lees_edwards import build_bulk_cell
 
     preload_mpi()
     import lammps

@@ -1,7 +1,7 @@
 """The contact law translated to LAMMPS gives SPEC.md's restitution for every phase pair.
 
 A head-on binary collision (no rotation, no friction involved) in LAMMPS with the lines of
-:func:`granmix.campaign.lammps_backend.script.pair_commands`: the rebound speed over the approach
+:func:`granmix.campaign.backends.lammps.script.pair_commands`: the rebound speed over the approach
 speed is the pair's e_ij. In a 2-5 mm mixture one ``gran/hooke/history`` damping rate would
 give 0.60 / 0.49 / 0.08 for small-small / small-large / large-large (issue 7), so the mixture
 goes through ``pair granular`` with ``damping coeff_restitution``; one phase through
@@ -13,13 +13,13 @@ import math
 import numpy as np
 import pytest
 
-from granmix.campaign.lammps_backend.env import lammps_status
+from granmix.campaign.backends.lammps.env import lammps_status
 
 OK, WHY = lammps_status()
 pytestmark = pytest.mark.skipif(not OK, reason=f"the lammps extra is absent: {WHY}")
 
-from granmix.campaign.cell import contact_law  # noqa: E402
-from granmix.campaign.lammps_backend.script import pair_commands  # noqa: E402
+from granmix.campaign.backends.lammps.script import pair_commands  # noqa: E402
+from granmix.campaign.cells import contact_law  # noqa: E402
 from granmix.config.run import RunConfig  # noqa: E402
 from granmix.engine.timestep import contact_duration  # noqa: E402
 
@@ -34,7 +34,7 @@ def _config(phases, restitution=None) -> RunConfig:
 
 def _collide(pair_lines, d, rho, types, dt_pairs) -> float:
     """Rebound / approach speed of a head-on collision of grains (d[a], rho[a]) of types."""
-    from granmix.campaign.lammps_backend.env import preload_mpi
+    from granmix.campaign.backends.lammps.env import preload_mpi
 
     preload_mpi()
     import lammps

@@ -11,14 +11,14 @@ applied (pair granular's tangential force included).
 import numpy as np
 import pytest
 
-from granmix.campaign.lammps_backend.compare import pooled, snapshot_schema, summary
-from granmix.campaign.lammps_backend.env import lammps_status
+from granmix.campaign.backends.lammps.compare import pooled, snapshot_schema, summary
+from granmix.campaign.backends.lammps.env import lammps_status
 
 OK, WHY = lammps_status()
 pytestmark = pytest.mark.skipif(not OK, reason=f"the lammps extra is absent: {WHY}")
 
-from granmix.campaign.cell import APPROACH_SPEED_FACTOR, SHEAR_DAMPING_FRACTION  # noqa: E402
-from granmix.campaign.experiment import run_experiment  # noqa: E402
+from granmix.campaign.cells.plane import APPROACH_SPEED_FACTOR, SHEAR_DAMPING_FRACTION  # noqa: E402
+from granmix.campaign.run.experiment import run_experiment  # noqa: E402
 from granmix.config.run import RunConfig  # noqa: E402
 from granmix.snapshots import open_snapshots  # noqa: E402
 
@@ -43,7 +43,7 @@ def _config(seed: int = 3, window: float = 4.0, gravity: str = "none", size: flo
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """{engine: (run.json, folder)} for the same config."""
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     root = tmp_path_factory.mktemp("plane")
     cfg = _config()
@@ -125,7 +125,7 @@ def test_servo_holds_the_mean_plate_stress_at_p(runs):
 
 
 def test_two_mpi_ranks_on_a_slope_write_the_native_schema(runs, tmp_path):
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     info = run_lammps_experiment(_config(window=0.3, gravity="slope"), tmp_path / "mpi2", mpi=2)
     assert info["engine"]["mpi_ranks"] == 2
@@ -145,9 +145,9 @@ def test_two_mpi_ranks_on_a_slope_write_the_native_schema(runs, tmp_path):
 def test_contact_forces_read_back_sum_to_the_applied_forces(tmp_path):
     """pair granular's pair/local (normal + tangential on i) against LAMMPS' own f, plates
     included, in the compacted cell (Z about 3)."""
-    from granmix.campaign.cell import build_cell
-    from granmix.campaign.lammps_backend.env import preload_mpi
-    from granmix.campaign.lammps_backend.run import _plane_job, _plane_reader
+    from granmix.campaign.backends.lammps.env import preload_mpi
+    from granmix.campaign.backends.lammps.run import _plane_job, _plane_reader
+    from granmix.campaign.cells.plane import build_cell
 
     preload_mpi()
     import lammps
@@ -186,7 +186,7 @@ def test_contact_forces_read_back_sum_to_the_applied_forces(tmp_path):
 def agreement(tmp_path_factory):
     """Monodisperse, I = 0.1, Lx = Lz = 6 D43, 12 D43 of bed, 2 seeds x 6 strain units:
     {engine: [summary per seed]}."""
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     root = tmp_path_factory.mktemp("agree")
     result = {"numba": [], "lammps": []}

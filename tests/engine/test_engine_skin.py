@@ -62,7 +62,7 @@ def test_fitted_reference_makes_builds_rarer():
     taller the box: on the 500-grain benchmark state (I = 0.01, box ~8 d tall, 30000 steps) the
     fitted line makes rebuilds rarer than the classic test (measured 14 against 23; ~3.5x rarer
     at N = 4000, 16 d tall: one build per ~3000 steps instead of ~880)."""
-    from granmix.campaign.bench_problem import ShearLE, make_simulation
+    from granmix.campaign.bench.problem import ShearLE, make_simulation
     from granmix.setup.lammps_data import read_lammps_data
 
     data = read_lammps_data(Path(__file__).parents[2] / "benchmarks/data/shear-le-500.data")

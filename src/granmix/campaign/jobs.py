@@ -14,7 +14,7 @@ import shutil
 from pathlib import Path
 from typing import Literal
 
-from granmix.campaign.checkpoint import comparable_config
+from granmix.campaign.run.resume import comparable_config
 from granmix.snapshots import open_snapshots
 from granmix.snapshots.atomic import atomic_write_json
 
@@ -74,7 +74,7 @@ def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1) -
 
     Executed in worker processes (local pool or Dask): takes and returns plain data only.
     """
-    from granmix.campaign.experiment import run_experiment
+    from granmix.campaign.run.experiment import run_experiment
     from granmix.config.run import RunConfig
     from granmix.rheology.measures import coarse_grain_run
 

@@ -37,8 +37,7 @@ def run(
         return
     if config is None or out is None:
         raise InputError("granmix run", None, "CONFIG.toml and --out DIR (or --example NAME)")
-    from granmix.campaign.checkpoint import RunInterrupted
-    from granmix.campaign.experiment import run_experiment
+    from granmix.campaign.run import RunInterrupted, run_experiment
     from granmix.config.run import RunConfig, load_run_config
 
     cfg = load_run_config(config)

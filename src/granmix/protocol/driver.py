@@ -2,7 +2,7 @@
 
 Four drivers implement it: the numba plane-shear cell and Lees-Edwards box
 (:mod:`granmix.campaign.cells`), and the same two cells inside LAMMPS
-(:mod:`granmix.campaign.backends.lammps.drivers`). The protocol
+(:mod:`granmix.campaign.backends.lammps`: bulk_driver.py, plane_driver.py). The protocol
 (:class:`granmix.protocol.machine.ProtocolRun`) only talks to this interface.
 """
 

@@ -22,13 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from granmix import __version__
-from granmix.campaign.bulk_cell import build_bulk_cell
-from granmix.campaign.cell import build_cell
-from granmix.campaign.lammps_backend import script
-from granmix.campaign.lammps_backend.dumps import ID_OFFSET, read_plane_snapshot, read_snapshot
-from granmix.campaign.lammps_backend.env import lammps_status, mpiexec
-from granmix.campaign.lammps_backend.script import pair_commands, setup_commands
-from granmix.campaign.record import run_record
+from granmix.campaign.backends.lammps import script
+from granmix.campaign.backends.lammps.dumps import ID_OFFSET, read_plane_snapshot, read_snapshot
+from granmix.campaign.backends.lammps.env import lammps_status, mpiexec
+from granmix.campaign.backends.lammps.script import pair_commands, setup_commands
+from granmix.campaign.cells import build_cell_of
+from granmix.campaign.run.record import run_record
 from granmix.config.run import RunConfig
 from granmix.core.errors import GranmixError, InputError
 from granmix.protocol import ProtocolSpec, refusal
@@ -65,7 +64,7 @@ def _common(cfg: RunConfig, cell, tmp: Path) -> dict:
 
 
 def _plane_job(cfg: RunConfig, cell, tmp: Path) -> dict:
-    """The job of a plane-shear cell (granmix's :class:`~granmix.campaign.cell.Cell`)."""
+    """The job of a plane-shear cell (granmix's :class:`~granmix.campaign.cells.plane.Cell`)."""
     sim = cell.simulation
     data_file, masses = _write_state(cell, tmp)
     ids = sim.id
@@ -99,7 +98,7 @@ def _job(cfg: RunConfig, cell, tmp: Path) -> dict:
 
 
 def _launch(job_file: Path, mpi: int, timeout: float) -> None:
-    argv = [sys.executable, "-m", "granmix.campaign.lammps_backend.protocol", str(job_file)]
+    argv = [sys.executable, "-m", "granmix.campaign.backends.lammps.rank", str(job_file)]
     exe = mpiexec()
     if mpi > 1:
         if exe is None:
@@ -137,7 +136,7 @@ def run_lammps_experiment(cfg: RunConfig, out, *, mpi: int = 1, label: str = "",
     out = ensure_writable_dir(Path(out))
     wall0 = time.monotonic()
     plane = cfg.cell.kind == "plane_shear"
-    cell = build_cell(cfg, threads=1) if plane else build_bulk_cell(cfg, threads=1)
+    cell = build_cell_of(cfg, threads=1)
     (out / "run.json").unlink(missing_ok=True)
     snapshots = out / "snapshots.h5"
     snapshots.unlink(missing_ok=True)

@@ -1,8 +1,4 @@
-"""``granmix bench``: time the engine on the shear-LE problem (:mod:`.bench_problem`).
-
-The problem, its states and the contact count live in :mod:`granmix.campaign.bench_problem`
-and are re-exported here, so ``benchmarks/vs_lammps.py`` and the tests import one module.
-"""
+"""``granmix bench``: time the engine on the shear-LE problem (:mod:`.problem`)."""
 
 from __future__ import annotations
 
@@ -12,18 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from granmix.campaign.bench_problem import (  # noqa: F401  (re-exported)
-    SHARED_STATE_NAME,
+from granmix.campaign.bench.problem import (
     ShearLE,
     bench_state,
-    compressed,
     contact_number,
-    load_state,
     make_simulation,
-    preshear,
-    random_state,
-    shared_dir,
-    shared_state_path,
 )
 from granmix.core import InputError
 from granmix.setup.lammps_data import LammpsData

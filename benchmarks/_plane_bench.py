@@ -1,6 +1,6 @@
 """Both engines on the same cell, side by side: particle-steps per second.
 
-``python -m granmix.campaign.lammps_backend.bench N [N ...] [--cores C]`` (Lees-Edwards cell,
+``python benchmarks/_plane_bench.py N [N ...] [--cores C]`` (Lees-Edwards cell,
 full protocol). The plane-shear comparison (``benchmarks/vs_lammps_plane.py``) uses the
 ``plane_*`` helpers below: one sheared plane-shear state made by the numba engine's protocol,
 tiled in x and z for larger N, run by both engines from the same state with the same law, dt,
@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 from granmix.config.run import RunConfig
 
 if TYPE_CHECKING:
-    from granmix.campaign.cell import Cell
+    from granmix.campaign.cells.plane import Cell
 
 PHI = 0.58  # about the compacted solid fraction at I = 0.1
 
@@ -40,13 +40,15 @@ def bench_config(n: int, seed: int = 1) -> RunConfig:
         "protocol": {"compaction_time": 5.0, "ramp_strain": 0.1, "steady_window_strain": 0.5,
                      "steady_rel_tol": 0.2, "max_transient_strain": 0.5},
         "sampling": {"interval_strain": 0.1, "window_strain": 0.3},
+        # what LAMMPS honours; the numba engine runs the same
+        "engine": {"integrator": "velocity_verlet", "contact": {"history": "projected"}},
     })
 
 
 def compare_engines(n: int, cores: int = 2) -> list[dict]:
     """One row per (engine, parallelism): particle-steps/s, N, wall time of the run."""
-    from granmix.campaign.experiment import run_experiment
-    from granmix.campaign.lammps_backend.run import run_lammps_experiment
+    from granmix.campaign.backends.lammps.run import run_lammps_experiment
+    from granmix.campaign.run.experiment import run_experiment
 
     cfg = bench_config(n)
     rows = []
@@ -85,7 +87,7 @@ def plane_bench_config(seed: int = 1) -> RunConfig:
 def plane_bench_cell(cfg: RunConfig, threads: int = 2) -> tuple[Cell, float]:
     """The cell of ``cfg`` after the numba engine's compaction and ramp (the protocol's own
     phases), and the top-plate speed V [m/s]."""
-    from granmix.campaign.cell import build_cell
+    from granmix.campaign.cells.plane import build_cell
     from granmix.protocol import ProtocolRun, ProtocolSpec
 
     cell = build_cell(cfg, threads=threads)
@@ -137,8 +139,8 @@ def tiled_plane_cell(cell: Cell, V: float, nx: int = 1, nz: int = 1,
 def plane_lammps_commands(cfg: RunConfig, cell: Cell, tmp: Path) -> list[str]:
     """The backend's LAMMPS set-up of ``cell``'s current state (script.plane_setup_commands
     via run.py), with the servo's shear-phase damping: the state the numba engine runs."""
-    from granmix.campaign.lammps_backend.run import _plane_job
-    from granmix.campaign.lammps_backend.script import SERVO_DAMPER, TOP
+    from granmix.campaign.backends.lammps.run import _plane_job
+    from granmix.campaign.backends.lammps.script import SERVO_DAMPER, TOP
 
     job = _plane_job(cfg, cell, tmp)
     return job["commands"] + [

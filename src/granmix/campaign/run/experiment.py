@@ -1,18 +1,17 @@
-"""One experiment from a RunConfig on the numba engine, with checkpoints
-(docs/protocol.md).
+"""One experiment from a RunConfig on the numba engine, with checkpoints (docs/protocol.md).
 
-The cell (:mod:`granmix.campaign.cell` plane shear, :mod:`granmix.campaign.bulk_cell`
-Lees-Edwards) is the protocol's driver; :class:`granmix.protocol.ProtocolRun` runs the protocol
-on it. ``engine.backend = "lammps"`` hands the run to :mod:`granmix.campaign.lammps_backend`.
+The cell (:mod:`granmix.campaign.cells`: plane shear or Lees-Edwards box) is the protocol's
+driver; :class:`granmix.protocol.ProtocolRun` runs the protocol on it. ``engine.backend =
+"lammps"`` hands the run to :mod:`granmix.campaign.backends.lammps`.
 
 Nothing lost (docs/protocol.md#checkpoints): at every safe point of the protocol (between
 steps, and between the engine calls of at most SEGMENT_STEPS steps inside a chunk), when
 ``checkpoint.every_steps`` time steps or ``checkpoint.every_minutes`` have passed, the run
-writes a checkpoint (:mod:`granmix.campaign.checkpoint`: engine state, protocol progress and,
-inside a chunk, the chunk's own progress); on SIGINT/SIGTERM it writes one and stops. A
+writes a checkpoint (:mod:`.checkpoint`: engine state, protocol progress and, inside a chunk,
+the chunk's own progress); on SIGINT/SIGTERM it writes one and stops (:mod:`.signals`). A
 checkpoint only reads the state, so a run with checkpoints follows the same trajectory as one
-without; ``resume=True`` reloads the newest valid one, drops any snapshot written after it, and
-continues bit-identically (same thread count).
+without; ``resume=True`` reloads the newest valid one (:mod:`.resume`), drops any snapshot
+written after it, and continues bit-identically (same thread count).
 """
 
 from __future__ import annotations
@@ -29,21 +28,13 @@ from pathlib import Path
 import numpy as np
 
 from granmix import __version__
-from granmix.campaign.bulk_cell import build_bulk_cell
-from granmix.campaign.cell import SnapshotSink, build_cell
-from granmix.campaign.checkpoint import (
-    FOLDER as CHECKPOINTS,
-)
-from granmix.campaign.checkpoint import (
-    CheckpointSchedule,
-    RunInterrupted,
-    StopSignals,
-    checkpoint_paths,
-    resume_run,
-    write_checkpoint,
-)
+from granmix.campaign.cells import SnapshotSink, build_cell_of
 from granmix.campaign.progress import RunProgress
-from granmix.campaign.record import run_record
+from granmix.campaign.run.checkpoint import FOLDER as CHECKPOINTS
+from granmix.campaign.run.checkpoint import CheckpointSchedule, checkpoint_paths, write_checkpoint
+from granmix.campaign.run.record import run_record
+from granmix.campaign.run.resume import resume_run
+from granmix.campaign.run.signals import RunInterrupted, StopSignals
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.protocol import ProtocolRun, ProtocolSpec
@@ -86,7 +77,7 @@ def _check_output(out: Path, force: bool, resume: bool) -> None:
 
 
 class _Checkpointer:
-    """Writes the run's checkpoints (see :mod:`granmix.campaign.checkpoint`)."""
+    """Writes the run's checkpoints (see :mod:`granmix.campaign.run.checkpoint`)."""
 
     def __init__(self, cfg: RunConfig, out: Path, run: ProtocolRun, sequence: int = 0,
                  hooks: RunHooks | None = None):
@@ -163,14 +154,13 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
             raise InputError("--resume", True, "numba backend runs only (the lammps backend "
                                                 "writes no checkpoints)")
         _check_output(ensure_writable_dir(Path(out)), force, resume)
-        from granmix.campaign.lammps_backend.run import run_lammps_experiment
+        from granmix.campaign.backends.lammps.run import run_lammps_experiment
 
         return run_lammps_experiment(cfg, out, mpi=cfg.engine.mpi, label=label)
     out = ensure_writable_dir(Path(out))
     _check_output(out, force, resume)
     with StopSignals(handle_signals) as stop:  # a signal while building stops at step 0
-        cell = (build_bulk_cell(cfg, threads=threads) if cfg.cell.kind == "lees_edwards"
-                else build_cell(cfg, threads=threads))
+        cell = build_cell_of(cfg, threads=threads)
         cell.sink = SnapshotSink(out / SNAPSHOTS, cell.snapshot_attrs(cfg))
         progress = RunProgress(quiet=quiet)
 

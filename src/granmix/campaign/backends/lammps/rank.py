@@ -1,6 +1,6 @@
 """The in-rank entry point of a LAMMPS run: every MPI rank runs this.
 
-``[mpiexec -n R] python -m granmix.campaign.lammps_backend.protocol job.json``
+``[mpiexec -n R] python -m granmix.campaign.backends.lammps.rank job.json``
 
 It sets LAMMPS up from the job's commands and runs :class:`granmix.protocol.ProtocolRun` on the
 cell's driver (bulk_driver.py, plane_driver.py). Rank 0 writes the result JSON; snapshots are
@@ -13,9 +13,9 @@ import json
 import sys
 from pathlib import Path
 
-from granmix.campaign.lammps_backend.bulk_driver import BulkDriver
-from granmix.campaign.lammps_backend.env import preload_mpi
-from granmix.campaign.lammps_backend.plane_driver import PlaneDriver
+from granmix.campaign.backends.lammps.bulk_driver import BulkDriver
+from granmix.campaign.backends.lammps.env import preload_mpi
+from granmix.campaign.backends.lammps.plane_driver import PlaneDriver
 from granmix.protocol import ProtocolRun, ProtocolSpec
 
 DRIVERS = {"lees_edwards": BulkDriver, "plane_shear": PlaneDriver}

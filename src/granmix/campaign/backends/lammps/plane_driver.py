@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from granmix.campaign.lammps_backend.script import (
+from granmix.campaign.backends.lammps.script import (
     FREEZE,
     SERVO_DAMPER,
     TOP,

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from granmix.campaign.lammps_backend.script import STRESS_SUM, write_snapshot_dumps
+from granmix.campaign.backends.lammps.script import STRESS_SUM, write_snapshot_dumps
 from granmix.protocol import ENGINES
 
 MAX_LOG_SCALE = 0.01  # at most 1 % height change per segment (a loose gas compacts smoothly)

@@ -1,8 +1,8 @@
-"""The canonical speed benchmark "shear-LE" (issue 3): its parameters, its states and Z.
+"""The canonical speed benchmark "shear-LE" (benchmarks/README.md): parameters, states, Z.
 
 N monodisperse spheres (d = 5 mm, rho = 1050 kg/m^3) at phi = 0.58 sheared by Lees-Edwards
 images at gammadot = I sqrt(P / rho) / d with I = 0.01, P = 2 kPa; linear spring-dashpot with
-k_n = 1e5 N/m (= 1e4 P d, SPEC.md section 3), k_t = 2/7 k_n, e = 0.6, eta_t = eta_n / 2,
+k_n = 1e5 N/m (= 1e4 P d, docs/contact-law.md), k_t = 2/7 k_n, e = 0.6, eta_t = eta_n / 2,
 mu_p = 0.5, dt = t_c / 50. The starting state is the shared LAMMPS data file
 ``shared/bench/shear-le-4000.data`` (already sheared to steady state); N = 32000 is that state
 tiled 2 x 2 x 2 (:func:`granmix.setup.lammps_data.replicate`).
@@ -75,7 +75,7 @@ class ShearLE:
 
     @property
     def eta_n(self) -> float:
-        """eta_n = 2 beta(e) sqrt(m* k_n) [kg/s] (SPEC.md section 3)."""
+        """eta_n = 2 beta(e) sqrt(m* k_n) [kg/s] (docs/contact-law.md)."""
         return 2.0 * damping_ratio(self.restitution) * math.sqrt(self.effective_mass * self.k_n)
 
     @property

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granmix.campaign.cell import NumbaCell, new_simulation
+from granmix.campaign.cells.base import NumbaCell, new_simulation
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.engine import Boundary, BoxServo, Simulation, State
