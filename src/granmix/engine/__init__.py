@@ -54,9 +54,9 @@ Design notes
   thread (``Simulation`` docstring).
 - Instability guard: NaN/inf or an overlap above ``max_overlap_fraction`` (default 5 %) of the
   smaller diameter stops the run with InstabilityError naming step, pair and likely causes.
-- Numba's on-disk cache keys a kernel on its own source file only: after editing
-  ``contact/models.py`` or ``contact/pair.py`` (inlined into the kernels of ``forces.py`` and
-  ``observe.py``), delete ``src/granmix/engine/**/__pycache__/*.nbi`` or stale code runs.
+- Numba's on-disk cache keys a kernel on its own source file only, so a kernel inlining an
+  edited ``contact/models.py`` would run stale code: :mod:`granmix.engine.cache_guard` drops
+  the engine's cache files whenever any engine source changed (checked at import).
 - Top-plate servo: :class:`PressureServo` (damped rigid-body equation by default, or a
   proportional velocity law); :class:`BoxServo` holds sigma_yy of a Lees-Edwards box by affine
   rescaling of y (``d ln Ly/dt = (sigma_yy - P)/(K tau)``), ``sim.sigma_yy`` is its measure.
@@ -70,6 +70,7 @@ if _numba.config.THREADING_LAYER in ("default", "", None):
     _numba.config.THREADING_LAYER = "omp"
 
 from granmix.engine.boundary import Boundary, PlanarWall  # noqa: E402
+from granmix.engine.cache_guard import guard_engine_cache  # noqa: E402
 from granmix.engine.contact import (  # noqa: E402
     CompiledLaw,
     ContactLaw,
@@ -83,6 +84,8 @@ from granmix.engine.timestep import (  # noqa: E402
     critical_time_step,
     hertz_contact_duration,
 )
+
+guard_engine_cache()  # before any kernel loads its cached machine code
 
 
 def threading_layer() -> str:

@@ -140,12 +140,12 @@ def advance(n_steps, integrator, dt, chunks, spill_start, spill, offsets, nbr, i
         for t in range(guard.shape[0]):
             worst = max(worst, guard[t, GUARD_RATIO])
         if bad != 0.0:
-            return s + 1, 3
+            return s + 1, STATUS_NAN
         if worst > max_overlap:
-            return s + 1, 2
+            return s + 1, STATUS_OVERLAP
         if rebuild_due(box, max_d2, skin, cutoff):
-            return s + 1, 1
-    return n_steps, 0
+            return s + 1, STATUS_REBUILD
+    return n_steps, STATUS_DONE
 
 
 @njit(cache=True)

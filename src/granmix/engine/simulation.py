@@ -373,13 +373,6 @@ class Simulation(RigidGroupMixin):
             if status == STATUS_REBUILD:
                 self._rebuild()
 
-    def profile(self, n_steps: int) -> dict:
-        """Run ``n_steps`` steps phase by phase and time each phase (see
-        :func:`granmix.engine.profiling.profile_steps`)."""
-        from granmix.engine.profiling import profile_steps
-
-        return profile_steps(self, n_steps)
-
     def _raise_overlap(self):
         t = int(np.argmax(self.guard[:, GUARD_RATIO]))
         ratio = self.guard[t, GUARD_RATIO]
