@@ -14,15 +14,14 @@ import numpy as np
 import pytest
 import tomli_w
 
-from granmix.campaign import experiment
-from granmix.campaign.checkpoint import checkpoint_paths, read_checkpoint
-from granmix.campaign.experiment import run_experiment
+from granmix.campaign.run.checkpoint import checkpoint_paths, read_checkpoint
+from granmix.campaign.run.experiment import RunHooks, run_experiment
 from granmix.config.run import RunConfig
 from granmix.core.errors import InputError
 from granmix.snapshots import OutputPathError, open_snapshots
 
 # compaction chunks of 1534 steps (LE) and 2301 (plane): longer than a segment of
-# experiment.SEGMENT_STEPS, so checkpoints also fall inside chunks
+# granmix.protocol.machine.SEGMENT_STEPS, so checkpoints also fall inside chunks
 PROTOCOL = {"compaction_time": 10.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
             "steady_rel_tol": 0.5, "max_transient_strain": 0.3}
 TINY_LE = {"seed": 3, "cell": {"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0,
@@ -38,26 +37,20 @@ TINY_PLANE = {**TINY_LE, "cell": {"length_x": 4.0, "length_z": 4.0, "bed_height"
 # its k-th checkpoint: the process dies with no clean-up at all, like kill -9.
 DRIVER = """
 import os, signal, sys
-from granmix.campaign import experiment as ex
+from granmix.campaign.run.experiment import RunHooks, run_experiment
 from granmix.config.run import load_run_config
 config, out, kill_after = sys.argv[1], sys.argv[2], sys.argv[3]
 what, k = kill_after.split(":") if ":" in kill_after else ("step", kill_after)
 calls = [0]
-def counting(function):
-    def then_maybe_die(*args, **kwargs):
-        result = function(*args, **kwargs)
-        calls[0] += 1
-        if calls[0] == int(k):
-            os.kill(os.getpid(), signal.SIGKILL)
-        return result
-    return then_maybe_die
-if what == "step":
-    ex.ShearRun.step = counting(ex.ShearRun.step)
-else:
-    ex.write_checkpoint = counting(ex.write_checkpoint)
+def then_maybe_die(*args):
+    calls[0] += 1
+    if calls[0] == int(k):
+        os.kill(os.getpid(), signal.SIGKILL)
+hooks = RunHooks(after_step=then_maybe_die) if what == "step" else \
+    RunHooks(after_checkpoint=then_maybe_die)
 print("started", flush=True)
-ex.run_experiment(load_run_config(config), out, threads=1, quiet=True,
-                  resume=len(sys.argv) > 4)
+run_experiment(load_run_config(config), out, threads=1, quiet=True, resume=len(sys.argv) > 4,
+               hooks=hooks)
 """
 
 
@@ -72,21 +65,12 @@ def _reference(tmp_path_factory, data):
     (whether each fell inside a chunk)."""
     out = tmp_path_factory.mktemp("reference")
     calls, checkpoints = [], []
-    step, write = experiment.ShearRun.step, experiment.write_checkpoint
-
-    def counted(self, open_writer):
-        step(self, open_writer)
-        calls.append((self.phase, self.sim.step_count))
-
-    def spied(folder, sequence, engine, protocol, config, keep):
-        checkpoints.append(protocol["pending"] is not None)
-        return write(folder, sequence, engine, protocol, config, keep=keep)
-
-    experiment.ShearRun.step, experiment.write_checkpoint = counted, spied
-    try:
-        info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True)
-    finally:
-        experiment.ShearRun.step, experiment.write_checkpoint = step, write
+    hooks = RunHooks(
+        after_step=lambda run: calls.append((run.phase, run.driver.simulation.step_count)),
+        after_checkpoint=lambda path, protocol: checkpoints.append(
+            protocol["pending"] is not None))
+    info = run_experiment(RunConfig.model_validate(data), out, threads=1, quiet=True,
+                          hooks=hooks)
     return out, info, calls, checkpoints
 
 
@@ -318,7 +302,7 @@ def test_checkpoint_of_another_engine_layout_falls_back(tmp_path, reference_le):
     ckpt = read_checkpoint(newest)
     engine = dict(ckpt.engine, x=ckpt.engine["x"][:-1])  # one particle short
     newest.unlink()
-    from granmix.campaign.checkpoint import write_checkpoint
+    from granmix.campaign.run.checkpoint import write_checkpoint
 
     write_checkpoint(out / "checkpoints", ckpt.sequence, engine, ckpt.protocol, ckpt.config)
     with h5py.File(newest, "r") as fh:  # a valid file: only the content does not fit
@@ -333,7 +317,7 @@ def test_checkpoint_of_another_engine_layout_falls_back(tmp_path, reference_le):
 # twice): the second one must stop it at once, with no temporary file and exit code 130.
 DOUBLE_CTRL_C = """
 import os, signal, sys
-from granmix.campaign import checkpoint as ck
+from granmix.campaign.run import checkpoint as ck
 from granmix.cli.app import main
 File, opened = ck.h5py.File, []
 def opening(*args, **kwargs):

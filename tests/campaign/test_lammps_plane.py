@@ -11,14 +11,14 @@ applied (pair granular's tangential force included).
 import numpy as np
 import pytest
 
-from granmix.campaign.lammps_backend.compare import pooled, snapshot_schema, summary
-from granmix.campaign.lammps_backend.env import lammps_status
+from granmix.campaign.backends.lammps.compare import pooled, snapshot_schema, summary
+from granmix.campaign.backends.lammps.env import lammps_status
 
 OK, WHY = lammps_status()
 pytestmark = pytest.mark.skipif(not OK, reason=f"the lammps extra is absent: {WHY}")
 
-from granmix.campaign.cell import APPROACH_SPEED_FACTOR, SHEAR_DAMPING_FRACTION  # noqa: E402
-from granmix.campaign.experiment import run_experiment  # noqa: E402
+from granmix.campaign.cells.plane import APPROACH_SPEED_FACTOR, SHEAR_DAMPING_FRACTION  # noqa: E402
+from granmix.campaign.run.experiment import run_experiment  # noqa: E402
 from granmix.config.run import RunConfig  # noqa: E402
 from granmix.snapshots import open_snapshots  # noqa: E402
 
@@ -35,13 +35,15 @@ def _config(seed: int = 3, window: float = 4.0, gravity: str = "none", size: flo
         "protocol": {"compaction_time": 5.0, "ramp_strain": 0.1, "steady_window_strain": 0.5,
                      "steady_rel_tol": 0.2, "max_transient_strain": 1.0},
         "sampling": {"interval_strain": 0.1, "window_strain": window},
+        # What LAMMPS honours (fix nve/sphere, rotated springs); the numba engine runs the same.
+        "engine": {"integrator": "velocity_verlet", "contact": {"history": "projected"}},
     })
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """{engine: (run.json, folder)} for the same config."""
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     root = tmp_path_factory.mktemp("plane")
     cfg = _config()
@@ -53,7 +55,7 @@ def runs(tmp_path_factory):
 def test_same_schema_and_run_json_keys(runs):
     native, native_out = runs["numba"]
     info, out = runs["lammps"]
-    assert set(native) <= set(info)
+    assert set(native) == set(info)
     assert info["geometry"] == "plane_shear" and info["engine"]["backend"] == "lammps"
     assert info["n_wall_particles"] == native["n_wall_particles"] > 0
     assert snapshot_schema(out / "snapshots.h5") == snapshot_schema(native_out / "snapshots.h5")
@@ -123,12 +125,12 @@ def test_servo_holds_the_mean_plate_stress_at_p(runs):
 
 
 def test_two_mpi_ranks_on_a_slope_write_the_native_schema(runs, tmp_path):
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     info = run_lammps_experiment(_config(window=0.3, gravity="slope"), tmp_path / "mpi2", mpi=2)
     assert info["engine"]["mpi_ranks"] == 2
     native, native_out = runs["numba"]
-    assert set(native) <= set(info)
+    assert set(native) == set(info)
     assert snapshot_schema(tmp_path / "mpi2" / "snapshots.h5") == \
         snapshot_schema(native_out / "snapshots.h5")
     with open_snapshots(tmp_path / "mpi2" / "snapshots.h5") as snaps:
@@ -143,9 +145,9 @@ def test_two_mpi_ranks_on_a_slope_write_the_native_schema(runs, tmp_path):
 def test_contact_forces_read_back_sum_to_the_applied_forces(tmp_path):
     """pair granular's pair/local (normal + tangential on i) against LAMMPS' own f, plates
     included, in the compacted cell (Z about 3)."""
-    from granmix.campaign.cell import build_cell
-    from granmix.campaign.lammps_backend.env import preload_mpi
-    from granmix.campaign.lammps_backend.run import _plane_job, _plane_reader
+    from granmix.campaign.backends.lammps.env import preload_mpi
+    from granmix.campaign.backends.lammps.run import _plane_job, _plane_reader
+    from granmix.campaign.cells.plane import build_cell
 
     preload_mpi()
     import lammps
@@ -184,7 +186,7 @@ def test_contact_forces_read_back_sum_to_the_applied_forces(tmp_path):
 def agreement(tmp_path_factory):
     """Monodisperse, I = 0.1, Lx = Lz = 6 D43, 12 D43 of bed, 2 seeds x 6 strain units:
     {engine: [summary per seed]}."""
-    from granmix.campaign.lammps_backend import run_lammps_experiment
+    from granmix.campaign.backends.lammps import run_lammps_experiment
 
     root = tmp_path_factory.mktemp("agree")
     result = {"numba": [], "lammps": []}
@@ -229,6 +231,9 @@ interval_strain = 0.1
 window_strain = 0.3
 [engine]
 backend = "lammps"
+integrator = "velocity_verlet"
+[engine.contact]
+history = "projected"
 """
 
 
@@ -247,7 +252,7 @@ def test_granmix_run_mpi_2_then_cg(tmp_path):
     out = tmp_path / "r"
     for args in (["run", str(tmp_path / "c.toml"), "--out", str(out), "--mpi", "2", "--quiet"],
                  ["cg", str(out)]):
-        r = subprocess.run([*cli, *args], capture_output=True, text=True, timeout=300)
+        r = subprocess.run([*cli, *args], capture_output=True, text=True, timeout=900)
         assert r.returncode == 0, r.stderr[-3000:]
     info = json.loads((out / "run.json").read_text())
     assert info["engine"]["mpi_ranks"] == 2 and info["geometry"] == "plane_shear"

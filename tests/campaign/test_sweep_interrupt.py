@@ -18,7 +18,7 @@ import psutil
 import pytest
 import tomli_w
 
-from granmix.campaign.checkpoint import checkpoint_paths
+from granmix.campaign.run.checkpoint import checkpoint_paths
 from granmix.campaign.sweep import run_sweep
 from granmix.config.sweep import load_sweep_config
 

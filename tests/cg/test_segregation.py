@@ -46,7 +46,7 @@ def centre_heights(ds) -> np.ndarray:
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_small_grains_sink_in_a_sheared_bidisperse_bed(tmp_path, seed):
-    from granmix.campaign.experiment import run_experiment
+    from granmix.campaign.run.experiment import run_experiment
     from granmix.rheology.measures import coarse_grain_run
 
     cfg = RunConfig.model_validate({**SEGREGATING, "seed": seed})

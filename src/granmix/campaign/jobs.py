@@ -15,10 +15,11 @@ import shutil
 from pathlib import Path
 from typing import Literal
 
-from granmix.campaign.checkpoint import FOLDER as CHECKPOINTS
-from granmix.campaign.checkpoint import checkpoint_paths, comparable_config
 from granmix.campaign.interrupt import StopRequest
 from granmix.campaign.progress import log_run_summary
+from granmix.campaign.run.checkpoint import FOLDER as CHECKPOINTS
+from granmix.campaign.run.checkpoint import checkpoint_paths
+from granmix.campaign.run.resume import comparable_config
 from granmix.rheology.quality import run_warnings
 from granmix.snapshots import open_snapshots
 from granmix.snapshots.atomic import atomic_write_json
@@ -77,7 +78,7 @@ def results_row(job_dir: Path) -> dict:
 
 def resumable(job_dir: Path, config: dict) -> bool:
     """Whether an unfinished job folder holds checkpoints of this config (see
-    :func:`granmix.campaign.checkpoint.comparable_config`: the cadence may differ)."""
+    :func:`granmix.campaign.run.resume.comparable_config`: the cadence may differ)."""
     stored = _read_json(job_dir / "config.json")
     return (stored is not None and comparable_config(stored) == comparable_config(config)
             and bool(checkpoint_paths(job_dir / CHECKPOINTS)))
@@ -104,8 +105,8 @@ def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1,
     for makes the run checkpoint at its next safe point and return
     ``{"job", "interrupted": signal number, "step": step saved}`` instead of a results row.
     """
-    from granmix.campaign.checkpoint import RunInterrupted
-    from granmix.campaign.experiment import run_experiment
+    from granmix.campaign.run.experiment import run_experiment
+    from granmix.campaign.run.signals import RunInterrupted
     from granmix.config.run import RunConfig
     from granmix.core.errors import InputError
     from granmix.rheology.measures import coarse_grain_run
