@@ -68,7 +68,9 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path):
         thread.start()
         victim = None
         t0 = time.monotonic()
-        while victim is None and time.monotonic() - t0 < 30:
+        # A bound on the wait, not a timing claim: a loaded machine may take minutes to start
+        # the workers' first job.
+        while victim is None and time.monotonic() - t0 < 300:
             busy = [a for a, keys in client.processing().items() if keys and a in pids]
             # Wait until the job has started writing its folder: it is mid-run.
             started = any((out / "runs").glob("*/config.json")) if (out / "runs").exists() else 0
@@ -78,7 +80,7 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path):
                 time.sleep(0.05)
         assert victim is not None, "no job was seen running"
         os.kill(pids[victim], signal.SIGKILL)
-        thread.join(timeout=120)
+        thread.join(timeout=600)
         assert not thread.is_alive(), "the sweep did not finish after the worker died"
         assert "error" not in result, result.get("error")
         # The nanny replaced the dead process.

@@ -62,6 +62,9 @@ def test_run_warnings_name_each_problem():
     # within 20 % and 1 %: fine; a top-speed sweep has no target I
     assert run_warnings({**ok, "I": 0.119, "pressure_error": 0.0099}) == []
     assert run_warnings({**ok, "I": 0.5, "target_inertial_number": None}) == []
+    # sampled to a target error: reaching the strain cap first is a warning, the target not
+    assert run_warnings({**ok, "sampling_ended_by": "target"}) == []
+    assert "max_window_strain" in run_warnings({**ok, "sampling_ended_by": "cap"})[0]
 
 
 def test_fit_leaves_out_runs_with_warnings_unless_asked(tmp_path, capsys):

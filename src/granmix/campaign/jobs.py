@@ -66,7 +66,8 @@ def results_row(job_dir: Path) -> dict:
     summary = _read_json(job_dir / "summary.json") or {}
     row = {"job": job_dir.name}
     for key in ("label", "top_speed", "target_inertial_number", "pressure", "pressure_error",
-                "steady", "steady_time", "particle_steps_per_second", "n_particles"):
+                "steady", "steady_time", "particle_steps_per_second", "n_particles",
+                "sampling_ended_by"):
         row[key] = run.get(key)
     for k in MEASURES:
         entry = summary.get(k, {})

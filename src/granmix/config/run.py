@@ -93,6 +93,14 @@ class SamplingConfig(_Section):
                                         description="sampled after steady state [strain]")
     window_time: float | None = Field(None, gt=0.0, le=1e6,
                                       description="sampled after steady state [s]")
+    target_mu_stderr: float | None = Field(
+        None, gt=0.0, lt=1.0, description="sample until stderr(mu) / mu is below this [-] "
+                                          "(docs/protocol.md#sampling-to-a-target-error)")
+    target_phi_stderr: float | None = Field(
+        None, gt=0.0, le=0.1, description="... and stderr(phi) below this [-]")
+    max_window_strain: float | None = Field(
+        None, gt=0.0, le=1e4, description="longest window with targets [strain] (default "
+                                          "10 x window_strain, or 20)")
 
     @model_validator(mode="after")
     def _defaults_and_exclusive(self):
@@ -104,6 +112,17 @@ class SamplingConfig(_Section):
             self.interval_strain = 0.05
         if self.window_strain is None and self.window_time is None:
             self.window_strain = 2.0
+        targeted = self.target_mu_stderr is not None or self.target_phi_stderr is not None
+        if self.max_window_strain is not None and not targeted:
+            raise ValueError("max_window_strain caps sampling to a target: set "
+                             "target_mu_stderr and/or target_phi_stderr, or drop it")
+        if targeted and self.max_window_strain is None:
+            self.max_window_strain = (10.0 * self.window_strain
+                                      if self.window_strain is not None else 20.0)
+        if (targeted and self.window_strain is not None
+                and self.max_window_strain < self.window_strain):
+            raise ValueError(f"max_window_strain = {self.max_window_strain} must be >= "
+                             f"window_strain = {self.window_strain} (the shortest window)")
         return self
 
 
@@ -200,8 +219,11 @@ class RunConfig(_Section):
             raise ValueError("engine.mpi > 1 needs engine.backend = 'lammps' (the numba engine "
                              "uses threads: engine.threads)")
         e = self.engine
+        targeted = (self.sampling.target_mu_stderr is not None
+                    or self.sampling.target_phi_stderr is not None)
         problem = refusal(e.backend, integrator=e.integrator, history=e.contact.history,
-                          mew_r=e.contact.mew_r, clamp_normal=e.contact.clamp_normal)
+                          mew_r=e.contact.mew_r, clamp_normal=e.contact.clamp_normal,
+                          sampling_target=targeted)
         if problem is not None:
             raise ValueError(problem)
         return self

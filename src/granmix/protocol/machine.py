@@ -7,7 +7,9 @@
 3. **Transient**: chunks of ``steady_window_strain / STEADY_CHUNKS`` until the steady-state test
    (:mod:`granmix.protocol.steady`) passes on the last STEADY_CHUNKS, or until
    ``max_transient_strain`` (then ``steady`` is False).
-4. **Sample**: a snapshot at the start and after each chunk of one interval over the window.
+4. **Sample**: a snapshot at the start and after each chunk of one interval over the window;
+   with target errors the window is extended until they are met or the strain cap
+   (:mod:`granmix.protocol.target`).
 
 V is given or follows from the target inertial number with the gap after compaction
 (:meth:`ProtocolSpec.drive_speed`). The shear strain advances by V / gap x n dt per chunk of n
@@ -31,6 +33,7 @@ from granmix.protocol.driver import Driver
 from granmix.protocol.result import ProtocolResult
 from granmix.protocol.spec import ProtocolSpec
 from granmix.protocol.steady import STEADY_CHUNKS, is_steady
+from granmix.protocol.target import sampling_decision
 
 COMPACTION_CHUNKS = 20
 RAMP_CHUNKS = 10
@@ -42,19 +45,26 @@ SEGMENT_STEPS = 1000
 PROGRESS_FIELDS = ("phase", "chunk", "V", "V_target", "gap", "strain", "history",
                    "transient_start", "steady", "steady_strain", "steady_time", "every",
                    "n_snap", "n_written", "stresses", "sampling_steps", "sampling_wall",
-                   "wall_time", "restarts")
+                   "wall_time", "restarts", "sample_measures", "sampling_ended_by",
+                   "max_snap", "sampling_errors")
 
 
 class ProtocolRun:
     """The protocol's state machine around one :class:`~granmix.protocol.driver.Driver`.
 
     ``on_chunk(phase, strain, normal_stress / P - 1)`` (optional) is told after each chunk;
-    ``pause()`` (optional) is called at every safe point.
+    ``pause()`` (optional) is called at every safe point; ``measure()`` (needed when the spec
+    has target errors) returns {"mu", "phi"} of the snapshot just taken.
     """
 
     def __init__(self, spec: ProtocolSpec, driver: Driver,
-                 on_chunk: Callable[[str, float, float], None] | None = None):
-        self.spec, self.driver, self.on_chunk = spec, driver, on_chunk
+                 on_chunk: Callable[[str, float, float], None] | None = None,
+                 measure: Callable[[], dict] | None = None):
+        if spec.targeted and measure is None:
+            raise InputError("sampling.target_mu_stderr / target_phi_stderr", "set",
+                             "unset for this engine (it cannot measure its snapshots while "
+                             "running)")
+        self.spec, self.driver, self.on_chunk, self.measure = spec, driver, on_chunk, measure
         self.P = spec.pressure
         self.t_p = spec.t_p
         self.phase, self.chunk = "compaction", 0
@@ -67,6 +77,10 @@ class ProtocolRun:
         self.stresses: list[dict] = []
         self.sampling_steps, self.sampling_wall, self.wall_time = 0, 0.0, 0.0
         self.restarts = 0
+        self.sample_measures: list[dict] = []
+        self.sampling_ended_by: str | None = None
+        self.max_snap = 0
+        self.sampling_errors: dict | None = None
         # A chunk cut at a safe point: {"n": steps, "done": steps, "cell": chunk_state()}
         self.pending: dict | None = None
         self.pause: Callable[[], None] | None = None
@@ -201,19 +215,43 @@ class ProtocolRun:
         window_steps = (self.steps_for_strain(s.window_strain) if s.window_strain is not None
                         else self.steps_for_time(s.window_time))
         self.n_snap = max(2, int(round(window_steps / self.every)))
-        self.driver.snapshot(0)
-        self.n_written, self.phase = 1, "sampling"
+        self.max_snap = self.n_snap
+        if s.targeted and s.max_window_strain is not None:
+            cap_steps = self.steps_for_strain(s.max_window_strain)
+            self.max_snap = max(self.n_snap, int(round(cap_steps / self.every)))
+        self._take_snapshot()
+        self.phase = "sampling"
+
+    def _take_snapshot(self):
+        self.driver.snapshot(self.n_written)
+        self.n_written += 1
+        if self.spec.targeted:
+            self.sample_measures.append(dict(self.measure()))
+
+    def _window_full(self) -> bool:
+        """At the end of the window: stop (``sampling_ended_by``) or extend ``n_snap``."""
+        if not self.spec.targeted:
+            self.sampling_ended_by = "window"
+            return True
+        d = sampling_decision(self.sample_measures, self.n_snap, self.max_snap,
+                              self.spec.target_mu_stderr, self.spec.target_phi_stderr)
+        self.sampling_errors = {"mu_rel_stderr": d.mu_rel_stderr, "phi_stderr": d.phi_stderr,
+                                "converged": d.converged}
+        if d.extra == 0:
+            self.sampling_ended_by = d.ended_by
+            return True
+        self.n_snap += d.extra
+        return False
 
     def _step_sampling(self):
-        if self.n_written >= self.n_snap:
+        if self.n_written >= self.n_snap and self._window_full():
             self.phase = "done"
             return
         t0 = time.monotonic()
         self.stresses.append(self._chunk(self.every, "sampling"))
         self.sampling_steps += self.every
         self.sampling_wall += time.monotonic() - t0
-        self.driver.snapshot(self.n_written)
-        self.n_written += 1
+        self._take_snapshot()
 
     def result(self) -> ProtocolResult:
         """The measurement (after the run is done)."""
@@ -224,4 +262,5 @@ class ProtocolRun:
             sampling_strain=(self.n_snap - 1) * self.every * self.driver.dt * self.shear_rate(),
             chunk_stresses=self.stresses, mean_contact_number=self.driver.contact_number(),
             pressure=self.P, sampling_steps=self.sampling_steps,
-            sampling_wall=self.sampling_wall)
+            sampling_wall=self.sampling_wall, sampling_ended_by=self.sampling_ended_by,
+            sampling_errors=self.sampling_errors)

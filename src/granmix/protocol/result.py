@@ -32,6 +32,10 @@ class ProtocolResult:
     mean_contact_number : at the end [-]
     pressure : the target P [Pa]
     sampling_steps, sampling_wall : engine steps and wall time of the sampling chunks [s]
+    sampling_ended_by : ``"window"`` (the fixed window), ``"target"`` (target errors met) or
+        ``"cap"`` (the strain cap reached first: the targets were not met)
+    sampling_errors : with targets, the run-time errors when sampling stopped
+        (``mu_rel_stderr``, ``phi_stderr``, ``converged``); None without
     """
 
     surface: str
@@ -47,6 +51,8 @@ class ProtocolResult:
     pressure: float
     sampling_steps: int
     sampling_wall: float
+    sampling_ended_by: str | None = None
+    sampling_errors: dict | None = None
 
     @property
     def normal_stress(self) -> float:
@@ -64,7 +70,10 @@ class ProtocolResult:
                f"{self.surface}_normal_stress": normal,
                "pressure_error": abs(normal - self.pressure) / self.pressure,
                "chunk_stresses": self.chunk_stresses,
-               "mean_contact_number": self.mean_contact_number}
+               "mean_contact_number": self.mean_contact_number,
+               "sampling_ended_by": self.sampling_ended_by}
+        if self.sampling_errors is not None:
+            out["sampling_errors"] = self.sampling_errors
         if self.surface == "plate":
             shear = float(np.mean([x["shear_stress"] for x in self.chunk_stresses]))
             out["plate_friction"] = shear / normal if normal else None

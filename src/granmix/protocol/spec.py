@@ -35,7 +35,11 @@ class ProtocolSpec:
     steady_rel_tol : allowed half-window drift [-]
     max_transient_strain : longest wait for steady state [strain]
     interval_strain / interval_time : between snapshots (one of them, [strain] or [s])
-    window_strain / window_time : sampled after steady state (one of them)
+    window_strain / window_time : sampled after steady state (one of them); with targets, the
+        shortest window
+    target_mu_stderr : stop sampling once stderr(mu) / mu is below this [-] (None: no target)
+    target_phi_stderr : ... and stderr(phi) below this [-] (None: no target)
+    max_window_strain : the longest window when sampling to a target [strain]
     """
 
     pressure: float
@@ -52,6 +56,14 @@ class ProtocolSpec:
     interval_time: float | None
     window_strain: float | None
     window_time: float | None
+    target_mu_stderr: float | None = None
+    target_phi_stderr: float | None = None
+    max_window_strain: float | None = None
+
+    @property
+    def targeted(self) -> bool:
+        """Whether the window extends until target errors (docs/protocol.md)."""
+        return self.target_mu_stderr is not None or self.target_phi_stderr is not None
 
     @property
     def t_p(self) -> float:
@@ -74,7 +86,9 @@ class ProtocolSpec:
                    steady_window_strain=p.steady_window_strain,
                    steady_rel_tol=p.steady_rel_tol, max_transient_strain=p.max_transient_strain,
                    interval_strain=s.interval_strain, interval_time=s.interval_time,
-                   window_strain=s.window_strain, window_time=s.window_time)
+                   window_strain=s.window_strain, window_time=s.window_time,
+                   target_mu_stderr=s.target_mu_stderr, target_phi_stderr=s.target_phi_stderr,
+                   max_window_strain=s.max_window_strain)
 
     def to_job(self) -> dict:
         """JSON-ready fields (the LAMMPS job file)."""

@@ -8,7 +8,9 @@ A point is flagged when
   the target the run was driven at, |I - I_target| / I_target > 0.2 (the plate gap, hence the
   shear rate, drifted, or the flow localised);
 - the mean normal stress on the top plate missed the imposed pressure by more than
-  ``PRESSURE_TOLERANCE`` (1 %) over the sampling window (the servo had not settled).
+  ``PRESSURE_TOLERANCE`` (1 %) over the sampling window (the servo had not settled);
+- it sampled to a target error and reached its strain cap first (``sampling_ended_by`` is
+  ``"cap"``: its error bars are larger than asked for).
 
 Flagged points are shown in the sweep summary, drawn hollow in the figures and left out of the
 fits unless asked for (``granmix fit --include-unsteady``).
@@ -46,6 +48,8 @@ def run_warnings(row) -> list[str]:
     perr = _number(get("pressure_error"))
     if perr is not None and perr > PRESSURE_TOLERANCE:
         out.append(f"pressure error {perr:.1%} > {PRESSURE_TOLERANCE:.0%}")
+    if get("sampling_ended_by") == "cap":
+        out.append("sampling reached max_window_strain before the target errors")
     return out
 
 

@@ -109,6 +109,20 @@ class _Checkpointer:
         return path
 
 
+def snapshot_measure(cell, cfg: RunConfig):
+    """The bulk mu and phi of the cell's newest snapshot, as ``granmix cg`` measures them (the
+    same coarse graining on that one frame): what sampling to a target error watches."""
+    from granmix.rheology.measures import coarse_grain_frames
+
+    attrs = cell.snapshot_attrs(cfg)
+
+    def measure() -> dict:
+        _, summary = coarse_grain_frames([cell.last_frame], attrs)
+        return {"mu": summary["mu"]["value"], "phi": summary["phi"]["value"]}
+
+    return measure
+
+
 def _execute(run: ProtocolRun, checkpointer: _Checkpointer, stop: StopSignals, out: Path,
              hooks: RunHooks, stop_request=None) -> None:
     """Step the protocol to its end: checkpoints when due; on a signal (or when
@@ -172,7 +186,7 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
             progress.update(phase, strain, pressure_error, cell.simulation)
 
         run = ProtocolRun(ProtocolSpec.from_run_config(cfg, cell.D43, cell.rho_s), cell,
-                          on_chunk)
+                          on_chunk, measure=snapshot_measure(cell, cfg))
         (out / "run.json").unlink(missing_ok=True)
         if resume:
             sequence = resume_run(run, cfg.resolved(), out / CHECKPOINTS, out / SNAPSHOTS,

@@ -1,0 +1,83 @@
+"""Sampling to a target error (docs/protocol.md#sampling-to-a-target-error).
+
+The window of the config is the shortest a run samples. With targets set, the protocol then
+measures, at every snapshot, the bulk friction mu and solid fraction phi of that snapshot (the
+run's ``measure``: the same coarse graining ``granmix cg`` does, on one frame), and when the
+window is full asks :func:`sampling_decision` whether the block-averaged standard errors
+(:func:`granmix.rheology.statistics.block_average`) of the series are below the targets:
+
+- both below (and the blocking converged): stop, ``ended_by = "target"``;
+- else, if the strain cap is not reached: extend the window by the snapshots the errors ask for
+  (errors fall as 1 / sqrt(n): ``n (err / target)^2``, at least a quarter of the window more,
+  at most up to the cap), then ask again;
+- at the cap: stop, ``ended_by = "cap"`` (the run says the targets were not met).
+
+mu's target is relative (stderr / |mean|), phi's absolute. A series whose block averaging did
+not converge has no trustworthy error yet: it counts as above target.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from granmix.rheology.statistics import block_average
+
+#: An extension adds at least this fraction of the snapshots taken so far.
+MIN_EXTENSION = 0.25
+#: Aim this much below the target when estimating the snapshots needed (errors scatter).
+AIM = 1.1
+
+
+@dataclass(frozen=True)
+class SamplingDecision:
+    """What :func:`sampling_decision` found.
+
+    Attributes
+    ----------
+    extra : snapshots to add (0: stop)
+    ended_by : ``"target"``, ``"cap"``, or None while extending
+    mu_rel_stderr, phi_stderr : the errors now (NaN: not enough samples)
+    converged : both block averages converged
+    """
+
+    extra: int
+    ended_by: str | None
+    mu_rel_stderr: float
+    phi_stderr: float
+    converged: bool
+
+
+def series_errors(measures: list[dict]) -> tuple[float, float, bool]:
+    """(stderr(mu) / |mean mu|, stderr(phi), converged) of per-snapshot measures."""
+    if len(measures) < 2:
+        return math.nan, math.nan, False
+    mu = block_average(np.array([m["mu"] for m in measures]))
+    phi = block_average(np.array([m["phi"] for m in measures]))
+    mu_rel = mu.stderr / abs(mu.mean) if mu.mean != 0 else math.inf
+    return float(mu_rel), float(phi.stderr), bool(mu.converged and phi.converged)
+
+
+def sampling_decision(measures: list[dict], n_snap: int, max_snap: int,
+                      target_mu: float | None, target_phi: float | None) -> SamplingDecision:
+    """Stop or extend a full sampling window of ``n_snap`` snapshots (module docstring).
+
+    ``measures``: one {"mu", "phi"} per snapshot so far; ``max_snap``: the snapshots of the
+    strain cap; ``target_mu`` relative, ``target_phi`` absolute (None: no target on it).
+    """
+    mu_rel, phi_err, converged = series_errors(measures)
+    ratios = []
+    if target_mu is not None:
+        ratios.append(mu_rel / target_mu)
+    if target_phi is not None:
+        ratios.append(phi_err / target_phi)
+    worst = max(ratios) if ratios else 0.0
+    if converged and worst <= 1.0:
+        return SamplingDecision(0, "target", mu_rel, phi_err, converged)
+    if n_snap >= max_snap:
+        return SamplingDecision(0, "cap", mu_rel, phi_err, converged)
+    wanted = n_snap * (worst * AIM) ** 2 if converged and math.isfinite(worst) else 0.0
+    extra = max(int(math.ceil(wanted)) - n_snap, int(math.ceil(MIN_EXTENSION * n_snap)), 1)
+    return SamplingDecision(min(extra, max_snap - n_snap), None, mu_rel, phi_err, converged)

@@ -1,0 +1,92 @@
+"""Sampling to a target error (granmix.protocol.target): the decision on synthetic series of
+known error, and the protocol on a scripted driver whose snapshots measure seeded noise."""
+
+import math
+
+import numpy as np
+import pytest
+
+from granmix.core.errors import InputError
+from granmix.protocol import ProtocolRun
+from granmix.protocol.target import MIN_EXTENSION, sampling_decision, series_errors
+
+from .test_machine import ScriptedDriver, _spec
+
+MU, SIGMA_MU = 0.4, 0.02  # white noise: stderr(mu) / mu = 0.05 / sqrt(n)
+PHI, SIGMA_PHI = 0.58, 0.004  # stderr(phi) = 0.004 / sqrt(n)
+
+
+def _noise(n, seed):
+    rng = np.random.default_rng(seed)
+    return [{"mu": MU + SIGMA_MU * a, "phi": PHI + SIGMA_PHI * b}
+            for a, b in rng.standard_normal((n, 2))]
+
+
+def test_errors_of_white_noise_are_sigma_over_root_n():
+    """Pooled over seeds, the relative mu error and the phi error of 256 samples are the
+    analytic 0.05 / 16 and 0.004 / 16 within 10 % (the scatter of 20 block estimates)."""
+    mu, phi = zip(*[series_errors(_noise(256, s))[:2] for s in range(20)], strict=True)
+    assert np.mean(mu) == pytest.approx(SIGMA_MU / MU / 16, rel=0.1)
+    assert np.mean(phi) == pytest.approx(SIGMA_PHI / 16, rel=0.1)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_decision_stops_at_the_target_and_extends_below_it(seed):
+    """Target 1 % on mu needs n >= 25 samples of this noise: 256 stop ("target"), 16 extend by
+    about what 1 / sqrt(n) asks (16 (0.05 / 4 / 0.01)^2 1.1^2 ~ 30 in all: at least a quarter
+    more), and a full cap stops with "cap"."""
+    done = sampling_decision(_noise(256, seed), 256, 1000, 0.01, 0.001)
+    assert (done.extra, done.ended_by) == (0, "target")
+    assert done.mu_rel_stderr <= 0.01 and done.phi_stderr <= 0.001
+    short = sampling_decision(_noise(16, seed), 16, 1000, 0.01, None)
+    assert short.ended_by is None and short.extra >= math.ceil(MIN_EXTENSION * 16)
+    assert 16 + short.extra < 200  # an estimate, not a jump to the cap
+    capped = sampling_decision(_noise(16, seed), 16, 16, 0.01, None)
+    assert (capped.extra, capped.ended_by) == (0, "cap")
+
+
+def test_an_unconverged_error_is_never_taken_as_met():
+    """A random walk (no plateau of the blocking): its error is not trusted, however small."""
+    walk = np.cumsum(np.random.default_rng(1).standard_normal(64)) * 1e-6 + 0.4
+    series = [{"mu": float(m), "phi": 0.58} for m in walk]
+    d = sampling_decision(series, 64, 1000, 0.5, None)
+    assert not d.converged and d.ended_by is None and d.extra > 0
+
+
+def _targeted_run(target_mu, cap, seed=3):
+    noise = iter(_noise(100_000, seed))
+    spec = _spec(target_mu_stderr=target_mu, max_window_strain=cap)
+    driver = ScriptedDriver()
+    run = ProtocolRun(spec, driver, measure=lambda: next(noise))
+    return run.run_to_end(), driver, run
+
+
+def test_protocol_samples_until_the_target_then_stops():
+    """Window 1 strain at 0.1 per snapshot (10 snapshots: mu error ~1.6 %); target 0.5 % needs
+    ~100 samples: the run extends, stops by "target" with every snapshot measured, and reports
+    the errors it stopped on."""
+    result, driver, run = _targeted_run(0.005, cap=100.0)
+    assert result.sampling_ended_by == "target"
+    assert driver.snapshots == list(range(result.n_snapshots))
+    assert len(run.sample_measures) == result.n_snapshots
+    assert 60 <= result.n_snapshots <= 400
+    assert result.sampling_errors["mu_rel_stderr"] <= 0.005
+    assert result.to_json()["sampling_ended_by"] == "target"
+
+
+def test_protocol_stops_at_the_strain_cap_and_says_so():
+    result, _, _ = _targeted_run(1e-5, cap=3.0)
+    assert result.sampling_ended_by == "cap"
+    assert result.n_snapshots == 30  # 3 strain at 0.1 per snapshot (n = window / interval)
+    assert result.sampling_errors["mu_rel_stderr"] > 1e-5
+
+
+def test_without_targets_the_window_is_fixed():
+    result = ProtocolRun(_spec(), ScriptedDriver()).run_to_end()
+    assert result.sampling_ended_by == "window" and result.n_snapshots == 10
+    assert "sampling_errors" not in result.to_json()
+
+
+def test_targets_need_a_driver_that_measures():
+    with pytest.raises(InputError, match="target_mu_stderr"):
+        ProtocolRun(_spec(target_mu_stderr=0.01, max_window_strain=5.0), ScriptedDriver())
