@@ -39,6 +39,17 @@ class CellConfig(_Section):
     g: float = Field(9.81, ge=0.0, le=1000.0, description="gravitational acceleration [m/s^2]")
     slope_angle: float = Field(60.0, gt=0.0, lt=90.0,
                                description="tilt of g from -y towards +x [deg]")
+    servo_mass: float = Field(
+        1.0, gt=0.0, le=1e4,
+        description="top-plate servo inertia M in shear [mass of the plate's grains]; "
+                    "law and ranges: docs/servo.md")
+    servo_damping_time: float = Field(
+        0.1, gt=0.0, le=100.0,
+        description="M / c of the shear servo [t_p]: how fast the plate's velocity relaxes "
+                    "to its running mean")
+    servo_filter_time: float = Field(
+        0.25, gt=0.0, le=1000.0,
+        description="averaging time of the running-mean plate velocity [t_p]")
     initial_solid_fraction: float = Field(
         0.30, gt=0.0, le=0.74,
         description="of the loose random packing [-]; at most 0.74, the densest sphere "

@@ -10,6 +10,8 @@ when the instability guard fires; the Python layer rebuilds or raises and calls 
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from granmix.engine.boundary import (
@@ -44,9 +46,11 @@ STATUS_REBUILD = 1
 STATUS_OVERLAP = 2
 STATUS_NAN = 3
 
-# Rigid-group table columns.
-G_VX, G_VY, G_VZ, G_MODE, G_FEXT, G_MASS, G_DAMP, G_FX, G_FY, G_FZ, G_SIZE = range(11)
-SERVO_NONE, SERVO_DAMPED, SERVO_PROPORTIONAL = 0, 1, 2
+# Rigid-group table columns (the "relative" servo's G_MEAN_VY: running mean of v_y [m/s],
+# G_FILTER: its averaging time [s], G_SLOW_DAMP: the damping relative to rest [kg/s]).
+(G_VX, G_VY, G_VZ, G_MODE, G_FEXT, G_MASS, G_DAMP, G_FX, G_FY, G_FZ, G_MEAN_VY, G_FILTER,
+ G_SLOW_DAMP, G_SIZE) = range(14)
+SERVO_NONE, SERVO_DAMPED, SERVO_PROPORTIONAL, SERVO_RELATIVE = 0, 1, 2, 3
 # Accumulator columns (sum of fx, fy, fz over steps, number of steps).
 A_FX, A_FY, A_FZ, A_STEPS = 0, 1, 2, 3
 
@@ -85,6 +89,16 @@ def update_groups(dt, f, v, groups, members, group_start, group_acc):
             m_g, c_g = groups[g, G_MASS], groups[g, G_DAMP]
             vy = groups[g, G_VY] + dt / m_g * (fy + groups[g, G_FEXT])
             groups[g, G_VY] = vy / (1.0 + c_g * dt / m_g)
+        elif mode == SERVO_RELATIVE:
+            # M dv/dt = F_y + F_ext - c (v - u) - c_s v, tau du/dt = v - u
+            # (granmix.engine.PressureServo): both dampers implicit in v (u at the start of the
+            # step), then u relaxes exactly towards the new v over the step.
+            m_g, u = groups[g, G_MASS], groups[g, G_MEAN_VY]
+            k = groups[g, G_DAMP] * dt / m_g
+            k_s = groups[g, G_SLOW_DAMP] * dt / m_g
+            vy = (groups[g, G_VY] + dt / m_g * (fy + groups[g, G_FEXT]) + k * u) / (1.0 + k + k_s)
+            groups[g, G_VY] = vy
+            groups[g, G_MEAN_VY] = u + (1.0 - math.exp(-dt / groups[g, G_FILTER])) * (vy - u)
         elif mode == SERVO_PROPORTIONAL:
             groups[g, G_VY] = (fy + groups[g, G_FEXT]) / groups[g, G_DAMP]
         for m in range(group_start[g], group_start[g + 1]):

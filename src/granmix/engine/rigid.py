@@ -10,15 +10,22 @@ from granmix.core.errors import InputError
 from granmix.engine.loop import (
     G_DAMP,
     G_FEXT,
+    G_FILTER,
     G_FX,
     G_MASS,
+    G_MEAN_VY,
     G_MODE,
     G_SIZE,
+    G_SLOW_DAMP,
     G_VX,
     SERVO_DAMPED,
     SERVO_NONE,
     SERVO_PROPORTIONAL,
+    SERVO_RELATIVE,
 )
+
+_MODE_CODES = {"damped": SERVO_DAMPED, "proportional": SERVO_PROPORTIONAL,
+               "relative": SERVO_RELATIVE}
 
 
 def group_tables(groups, sim, k_n: float):
@@ -39,7 +46,7 @@ def group_tables(groups, sim, k_n: float):
         else:
             mass = float(sim.mass[sel].sum()) if servo.mass is None else float(servo.mass)
             stiff = n_members * k_n
-            table[k, G_MODE] = SERVO_DAMPED if servo.mode == "damped" else SERVO_PROPORTIONAL
+            table[k, G_MODE] = _MODE_CODES[servo.mode]
             table[k, G_FEXT] = servo.direction * servo.pressure * servo.area
             table[k, G_MASS] = mass
             if servo.damping is not None:
@@ -51,6 +58,10 @@ def group_tables(groups, sim, k_n: float):
             if not damping > 0:
                 raise InputError(f"groups[{g.name}].servo.damping", damping, "> 0 kg/s")
             table[k, G_DAMP] = damping
+            if servo.mode == "relative":
+                table[k, G_FILTER] = float(servo.filter_time)
+                table[k, G_MEAN_VY] = table[k, G_VX + 1]
+                table[k, G_SLOW_DAMP] = float(servo.slow_damping)
         sim.v[sel] = table[k, G_VX:G_VX + 3]
         sim.w[sel] = 0.0
     return table, acc

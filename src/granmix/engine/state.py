@@ -119,22 +119,49 @@ class State:
         return cls.from_arrays(position, r, density=rho, phase=phase, **kwargs)
 
 
+SERVO_MODES = ("damped", "proportional", "relative")
+
+
 @dataclass
 class PressureServo:
     """Force-controlled y motion of a rigid group (the shear cell's top plate, SPEC.md 4).
 
     The external load is ``F_ext = direction * pressure * area`` along y (``direction = -1``
-    pushes a top plate down onto the grains). Two laws:
+    pushes a top plate down onto the grains). Three laws (docs/servo.md):
 
     - ``"damped"`` (default): damped rigid-body equation
       ``M dv_y/dt = F_y,contacts + F_ext - c v_y`` with ``M`` = ``mass`` (default: the plate's
       particle mass) and ``c`` = ``damping`` (default: critical damping of the plate on
-      ``n_members`` grain contacts, ``c = 2 sqrt(M n_members k_n)``);
+      ``n_members`` grain contacts, ``c = 2 sqrt(M n_members k_n)``). Over a window the mean
+      contact force misses ``-F_ext`` by ``c <v_y>``: the gap's drift biases the pressure.
     - ``"proportional"``: ``v_y = (F_y,contacts + F_ext) / c`` (``c`` = ``damping`` [kg/s],
       default ``sqrt(M n_members k_n)``, so the plate's response time is ~ t_c).
+    - ``"relative"``: damping relative to the running mean ``u`` of the plate's velocity,
+      plus an optional damping ``c_s`` relative to rest,
 
-    Either way a steady state has ``F_y,contacts = -F_ext``, i.e. the grains push on the plate
-    with ``pressure * area``.
+          M dv_y/dt = F_y,contacts + F_ext - c (v_y - u) - c_s v_y,    tau du/dt = v_y - u,
+
+      with ``mass`` M [kg], ``damping`` c [kg/s] and ``filter_time`` tau [s] all given and
+      ``slow_damping`` c_s [kg/s] (default 0). Its force-to-velocity admittance is
+      ``1 / (i w M + c i w tau / (1 + i w tau) + c_s)``: fast motion (w >> 1/tau: collisions,
+      a plate grain riding over a bed grain) meets the damper c (an impulse J moves the plate
+      by J / c and dies out in M / c); slow motion (w << 1/tau: dilatancy, the bed's
+      breathing) is that of a mass M + c tau under the load with the damper c_s only. On a bed
+      of stiffness K the slow mode is a damped oscillator of ratio
+      ``c_s / (2 sqrt(K (M + c tau)))``: c_s sets it (critical on the softest bed the cell
+      expects), c (with tau) the rattling. Why it is safe: (1) it is passive: the servo's
+      force removes power ``(c w^2 tau^2 / (1 + w^2 tau^2) + c_s) |v(w)|^2 >= 0`` at every
+      frequency, so besides the load's own work (F_ext dy, zero on average in steady state) it
+      can only take energy out of the bed, and a passive body on a dissipative bed is stable
+      at any bed stiffness (dense or collisional, no gain to retune); (2) over a window T the
+      mean contact force misses ``-F_ext`` by ``(M dv_y + c tau du + c_s dy) / T``: changes of
+      momentum and of the gap, zero on average in steady state (a fluctuation falling as
+      1/T, no bias); (3) the update is implicit in both dampers (stable for any c dt / M)
+      and u relaxes exactly (``1 - exp(-dt / tau)``). Choose M / c and tau between the
+      contact time and the shear time 1/gammadot (the cell's defaults: docs/servo.md).
+
+    Every law's steady state has ``F_y,contacts = -F_ext`` on average, i.e. the grains push
+    on the plate with ``pressure * area``.
     """
 
     pressure: float
@@ -143,10 +170,20 @@ class PressureServo:
     mode: str = "damped"
     mass: float | None = None
     damping: float | None = None
+    filter_time: float | None = None
+    slow_damping: float = 0.0
 
     def __post_init__(self):
-        if self.mode not in ("damped", "proportional"):
-            raise InputError("servo.mode", self.mode, "'damped' or 'proportional'")
+        if self.mode not in SERVO_MODES:
+            raise InputError("servo.mode", self.mode, " | ".join(map(repr, SERVO_MODES)))
+        if self.mode == "relative":
+            for name in ("mass", "damping", "filter_time"):
+                value = getattr(self, name)
+                if value is None or not (value > 0 and math.isfinite(value)):
+                    raise InputError(f"servo.{name}", value,
+                                     "a finite value > 0 (kg, kg/s, s) for mode 'relative'")
+        if not (self.slow_damping >= 0 and math.isfinite(self.slow_damping)):
+            raise InputError("servo.slow_damping", self.slow_damping, "a finite value >= 0 kg/s")
         if not (self.pressure >= 0 and self.area > 0):
             raise InputError("servo.pressure/area", (self.pressure, self.area),
                              "pressure >= 0 Pa, area > 0 m^2")
