@@ -35,7 +35,10 @@ GROUP_BOTTOM, GROUP_TOP = 0, 1
 # Disc area fraction of each plate layer: dense enough that no grain passes (holes are smaller
 # than d_min), loose enough that random relaxation always converges in a small cell.
 PLATE_COVERAGE = 0.75
-SHEAR_DAMPING_FRACTION = 0.1  # servo damping in shear / in compaction (see Cell.servo)
+SOFT_BED_MODULUS = 2.0  # -h dsigma_yy/dh / P of a sheared bed at I ~ 1 (see Cell.servo)
+# The LAMMPS backend's shear servo (a plain damper, fix viscous): damping in shear / in
+# compaction.
+SHEAR_DAMPING_FRACTION = 0.1
 
 
 def gravity_vector(cfg: RunConfig) -> np.ndarray:
@@ -117,19 +120,34 @@ class Cell(CellCounts):
     def servo(self, phase: str) -> PressureServo:
         """The top plate's pressure servo for a protocol phase.
 
-        Compaction: damping c = P A / v_c, so the plate approaches the loose bed at most at
-        v_c = 0.5 sqrt(P / rho_s), with the plate's own mass. Shear: c / 10, because the
-        time-mean force on the plate is P A + c <v_y> (+ M dv/T): a small c keeps the pressure
-        error from the bed's dilatancy fluctuations small, and the grains' dashpots damp the
-        plate's motion anyway. The plate's inertia is its grains' mass.
+        Compaction: the damped law with c = P A / v_c, so the plate approaches the loose bed at
+        most at v_c = 0.5 sqrt(P / rho_s), with the plate's own mass. Shear: the "relative"
+        law of :class:`granmix.engine.PressureServo` (docs/servo.md) with
+        M = ``cell.servo_mass`` x the plate's grain mass, c = M / (``servo_damping_time`` t_p),
+        the running mean over ``servo_filter_time`` t_p, and c_s the critical damping of the
+        slow mode (mass M + c tau) on the softest bed expected, a collisional flow at I ~ 1
+        of modulus B = -h dsigma_yy/dh = SOFT_BED_MODULUS P (phi(I) ~ phi_c - a I and
+        P ~ (gammadot d / (phi_c - phi))^2 give B / P = 2 phi / (a I) ~ 2): c_s = 2 sqrt(K M_s)
+        with K = B A / h, h the gap at the start of shear. Stiffer (denser) beds are then
+        underdamped by the servo but damped by the grains' contacts.
         """
         P = self.cfg.state.pressure
-        v_c = APPROACH_SPEED_FACTOR * math.sqrt(P / self.mixture.rho_s)
-        damping = P * self.area / v_c
-        if phase != "compaction":
-            damping *= SHEAR_DAMPING_FRACTION
-        return PressureServo(pressure=P, area=self.area, direction=-1.0, mode="damped",
-                             damping=damping)
+        if phase == "compaction":
+            v_c = APPROACH_SPEED_FACTOR * math.sqrt(P / self.mixture.rho_s)
+            return PressureServo(pressure=P, area=self.area, direction=-1.0, mode="damped",
+                                 damping=P * self.area / v_c)
+        c = self.cfg.cell
+        t_p = self.D43 * math.sqrt(self.rho_s / P)
+        mass = c.servo_mass * float(self.simulation.mass[self.simulation.group == GROUP_TOP].sum())
+        damping = mass / (c.servo_damping_time * t_p)
+        filter_time = c.servo_filter_time * t_p
+        # Critical damping of the plate's slow mode (mass M + c tau) on the softest bed, a
+        # collisional flow at I ~ 1 of modulus B = 2 P over the gap h (docs/servo.md).
+        stiffness = SOFT_BED_MODULUS * P * self.area / self.gap()
+        slow = 2.0 * math.sqrt(stiffness * (mass + damping * filter_time))
+        return PressureServo(pressure=P, area=self.area, direction=-1.0, mode="relative",
+                             mass=mass, damping=damping, filter_time=filter_time,
+                             slow_damping=slow)
 
     def make_simulation(self, state: State, boundary: Boundary, phase: str) -> Simulation:
         groups = [RigidGroup("bottom"), RigidGroup("top", servo=self.servo(phase))]
@@ -182,8 +200,22 @@ class Cell(CellCounts):
         return self._face_y(self.top_face_ids, p.id, p.position[:, 1])
 
     def set_drive(self, V: float) -> None:
-        """Top-plate x velocity [m/s]."""
-        self.simulation.set_group_velocity("top", vx=V)
+        """Top-plate x velocity [m/s]; the bed's grains get the same change as a linear profile.
+
+        A grain at height y gains dV (y - y_bottom) / (y_top - y_bottom) in x (clipped to
+        [0, dV]), dV the change of the plate speed: the bed starts each ramp step on the
+        steady state's linear profile instead of waiting for momentum to diffuse down from the
+        plate, which takes (h/D43)^2 I^2 phi / mu strain units (~50 at I = 0.5 in a 13 D43
+        gap: the profile looks localised under the moving plate meanwhile; docs/servo.md).
+        """
+        sim = self.simulation
+        dV = V - float(sim.group_velocity("top")[0])
+        bottom = self._face_y(self.bottom_face_ids, sim.id, sim.x[:, 1])
+        top = self._face_y(self.top_face_ids, sim.id, sim.x[:, 1])
+        free = ~sim.frozen
+        share = np.clip((sim.x[free, 1] - bottom) / (top - bottom), 0.0, 1.0)
+        sim.v[free, 0] += dV * share
+        sim.set_group_velocity("top", vx=V)
 
     def run_chunk(self, n_steps: int) -> dict:
         """Run; chunk means of the plate's normal and shear stress [Pa] (grains on the plate)."""

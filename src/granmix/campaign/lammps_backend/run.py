@@ -23,7 +23,7 @@ import numpy as np
 
 from granmix import __version__
 from granmix.campaign.bulk_cell import build_bulk_cell
-from granmix.campaign.cell import build_cell
+from granmix.campaign.cell import SHEAR_DAMPING_FRACTION, build_cell
 from granmix.campaign.lammps_backend import script
 from granmix.campaign.lammps_backend.dumps import ID_OFFSET, read_plane_snapshot, read_snapshot
 from granmix.campaign.lammps_backend.env import lammps_status, mpiexec
@@ -73,16 +73,16 @@ def _plane_job(cfg: RunConfig, cell, tmp: Path) -> dict:
               script.TOP: ids[sim.group == 1] + ID_OFFSET,
               script.BOTTOM_FACE: np.asarray(cell.bottom_face_ids) + ID_OFFSET,
               script.TOP_FACE: np.asarray(cell.top_face_ids) + ID_OFFSET}
-    compaction, shear = cell.servo("compaction"), cell.servo("shear")
+    compaction = cell.servo("compaction")
     pair_lines = pair_commands(sim.law, masses, per_pair=True)
-    load = shear.direction * shear.pressure * shear.area
+    load = compaction.direction * compaction.pressure * compaction.area
     return {
         "cell": "plane_shear",
         "commands": script.plane_setup_commands(
             data_file, pair_lines, dt=sim.dt, skin=cfg.engine.skin * cell.mixture.d_min,
             groups=groups, load=load, damping=compaction.damping, gravity=cell.gravity),
         "pair_lines": pair_lines, "area": cell.area, "n_top": len(groups[script.TOP]),
-        "damping_shear": shear.damping, **_common(cfg, cell, tmp),
+        "damping_shear": compaction.damping * SHEAR_DAMPING_FRACTION, **_common(cfg, cell, tmp),
     }
 
 
