@@ -9,7 +9,7 @@ from granmix.core.errors import InputError, InstabilityError
 from granmix.engine import PressureServo, RigidGroup
 
 
-def _plate_cell(kit, mode, n_side=4, layers=4, d=0.005, pressure=2000.0, seed=2):
+def _plate_cell(kit, mode, n_side=4, layers=4, d=0.005, pressure=2000.0, seed=2, servo=None):
     """An FCC stack (square layers in each other's hollows, [100] along y) on a flat wall, a
     frozen square-grid plate in the hollows of the top layer, driven by the servo."""
     rng = np.random.default_rng(seed)
@@ -36,15 +36,24 @@ def _plate_cell(kit, mode, n_side=4, layers=4, d=0.005, pressure=2000.0, seed=2)
     wall = kit.PlanarWall(0.0, "bottom", friction=0.5, restitution=0.6)
     box = kit.Boundary([0, -d, 0], [length, (layers + 3) * d, length], walls=[wall])
     area = length * length
-    servo = PressureServo(pressure, area, direction=-1.0, mode=mode)
     law = kit.law_for(mix, 1e4 * pressure * d)
+    servo = PressureServo(pressure, area, direction=-1.0, mode=mode,
+                          **(servo(state.mass[n_g:].sum(), state.mass[0], law) if servo else {}))
     sim = kit.Simulation(state, box, law, groups=[RigidGroup("top", servo=servo)], threads=1)
     return sim, pressure * area
 
 
-@pytest.mark.parametrize("mode", ["damped", "proportional"])
+def _relative(mass, grain_mass, law):
+    """The relative law with the time scales of the cell's defaults (docs/servo.md): M / c =
+    6 t_c, tau = 15 t_c (t_c of a grain pair), c_s = c."""
+    t_c = np.pi / np.sqrt(law.k_n / (0.5 * grain_mass))
+    c = mass / (6.0 * t_c)
+    return {"mass": mass, "damping": c, "filter_time": 15.0 * t_c, "slow_damping": c}
+
+
+@pytest.mark.parametrize("mode", ["damped", "proportional", "relative"])
 def test_servo_settles_static_packing_to_target_force(kit, mode):
-    sim, target = _plate_cell(kit, mode)
+    sim, target = _plate_cell(kit, mode, servo=_relative if mode == "relative" else None)
     sim.run(10_000)
     sim.group_mean_force("top", reset=True)
     sim.run(2_000)

@@ -1,0 +1,81 @@
+"""The wall cell's top-plate servo in shear (docs/servo.md): it holds P and leaves the bulk
+profile symmetric, at a high and a low inertial number, on a reduced cell (~290 grains).
+
+Measures (as benchmarks/servo_acceptance.py, on the `granmix cg` profiles): the mean plate
+normal stress over the sampling window against P, and the least-squares shear rate of the
+upper half of the analysed bulk over that of the lower half (1 for a linear profile)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from granmix.campaign.experiment import run_experiment
+from granmix.config.run import RunConfig
+from granmix.rheology.measures import coarse_grain_run
+
+# Reduced cell: the densest random insertion (0.35), so that compaction needs less plate
+# travel at v_c (10 D43 x (0.6 / 0.35 - 1) / 0.5 sqrt(P / rho_s) = 14 t_p), inside 20 t_p.
+CELL = {"length_x": 5.0, "length_z": 5.0, "bed_height": 10.0, "initial_solid_fraction": 0.35}
+# (target I, transient strain, sampling window strain): 48 t_p and 30 t_p of sampling.
+CASES = {"high": (0.5, 6.0, 24.0), "low": (0.1, 2.0, 3.0)}
+# Measured on this cell, seeds 1-3 (docs/servo.md): plate stress / P - 1 = +0.28, +0.58,
+# -0.24 % (high), +1.09, -1.00, +1.63 % (low: over 30 t_p the window mean still carries the
+# slow damper's c_s dh / (P A T), the gap wandering by ~0.2 D43); upper / lower shear rate
+# 0.98, 0.93, 0.99 (high), 0.73, 1.16, 0.97 (low: a 4 D43 bulk, halves of 2 D43 under a
+# 2 D43 kernel).
+PLATE_TOLERANCE = {"high": 0.01, "low": 0.03}
+SYMMETRY_TOLERANCE = {"high": 0.15, "low": 0.4}
+
+
+def config(I: float, transient: float, window: float, seed: int) -> RunConfig:
+    return RunConfig.model_validate({
+        "seed": seed, "cell": CELL, "state": {"pressure": 2000.0, "inertial_number": I},
+        "protocol": {"compaction_time": 20.0, "ramp_strain": 0.2, "steady_window_strain": 1.0,
+                     "max_transient_strain": transient},
+        "sampling": {"interval_strain": window / 20, "window_strain": window}})
+
+
+def measure(case: str, seed: int, folder) -> dict:
+    """Run a case, coarse-grain it; the plate stress error and the halves' rate ratio."""
+    I, transient, window = CASES[case]
+    info = run_experiment(config(I, transient, window, seed), folder, threads=1, quiet=True,
+                          handle_signals=False)
+    coarse_grain_run(folder)
+    ds = xr.open_dataset(folder / "profiles.nc")
+    mask = ds["analysed"].values.astype(bool)
+    y, vx = ds["y"].values[mask], ds["velocity"].values[mask, 0]
+    mid = 0.5 * (y[0] + y[-1])
+    lower, upper = y <= mid, y >= mid
+    ratio = np.polyfit(y[upper], vx[upper], 1)[0] / np.polyfit(y[lower], vx[lower], 1)[0]
+    return {"plate_error": info["plate_normal_stress"] / info["pressure"] - 1.0,
+            "rate_ratio": float(ratio), "wall_time": info["wall_time"]}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def case(request, tmp_path_factory):
+    folder = tmp_path_factory.mktemp(request.param)
+    result = measure(request.param, 1, folder)
+    (folder / "measured.json").write_text(json.dumps(result))
+    return request.param, result
+
+
+def test_servo_holds_the_plate_stress(case):
+    """The relative law has no bias (docs/servo.md): the window mean misses P only by the
+    plate's momentum and gap changes over the window, within 1 % over 48 t_p at I = 0.5;
+    at I = 0.1 over 30 t_p the tolerance is twice the largest of the three seeds' 1.6 %
+    (the old servo, with the bed started at rest: +1.8 % at 0.5 and -1.0 % at 0.1 in a
+    larger cell)."""
+    name, result = case
+    assert abs(result["plate_error"]) < PLATE_TOLERANCE[name]
+
+
+def test_bulk_shear_rate_is_the_same_in_both_halves(case):
+    """Upper / lower bulk shear rate; a profile localised under the plate gives >> 1 (the
+    old servo with the bed started at rest, 6 x 6 x 12 D43: 2.96 at I = 0.5, 1.69 at 0.1).
+    Tolerances: about twice the largest deviation of seeds 1-3."""
+    name, result = case
+    assert abs(result["rate_ratio"] - 1.0) < SYMMETRY_TOLERANCE[name]
