@@ -57,9 +57,11 @@ Design notes
 - Numba's on-disk cache keys a kernel on its own source file only: after editing
   ``contact/models.py`` or ``contact/pair.py`` (inlined into the kernels of ``forces.py`` and
   ``observe.py``), delete ``src/granmix/engine/**/__pycache__/*.nbi`` or stale code runs.
-- Top-plate servo: :class:`PressureServo` (damped rigid-body equation by default, or a
-  proportional velocity law); :class:`BoxServo` holds sigma_yy of a Lees-Edwards box by affine
-  rescaling of y (``d ln Ly/dt = (sigma_yy - P)/(K tau)``), ``sim.sigma_yy`` is its measure.
+- Top-plate servo: :class:`PressureServo` (damped rigid-body equation by default, a
+  proportional velocity law, or the "relative" law damped about the plate's running-mean
+  velocity that the plane-shear cell uses in shear: docs/servo.md); :class:`BoxServo` holds
+  sigma_yy of a Lees-Edwards box by affine rescaling of y
+  (``d ln Ly/dt = (sigma_yy - P)/(K tau)``), ``sim.sigma_yy`` is its measure.
 """
 
 import numba as _numba
