@@ -27,6 +27,7 @@ from granmix.campaign.backends.lammps.dumps import ID_OFFSET, read_plane_snapsho
 from granmix.campaign.backends.lammps.env import lammps_status, mpiexec
 from granmix.campaign.backends.lammps.script import pair_commands, setup_commands
 from granmix.campaign.cells import build_cell_of
+from granmix.campaign.cells.plane import SHEAR_DAMPING_FRACTION
 from granmix.campaign.run.record import run_record
 from granmix.config.run import RunConfig
 from granmix.core.errors import GranmixError, InputError
@@ -72,15 +73,15 @@ def _plane_job(cfg: RunConfig, cell, tmp: Path) -> dict:
               script.TOP: ids[sim.group == 1] + ID_OFFSET,
               script.BOTTOM_FACE: np.asarray(cell.bottom_face_ids) + ID_OFFSET,
               script.TOP_FACE: np.asarray(cell.top_face_ids) + ID_OFFSET}
-    compaction, shear = cell.servo("compaction"), cell.servo("shear")
+    compaction = cell.servo("compaction")
     pair_lines = pair_commands(sim.law, masses, per_pair=True)
-    load = shear.direction * shear.pressure * shear.area
+    load = compaction.direction * compaction.pressure * compaction.area
     return {
         "commands": script.plane_setup_commands(
             data_file, pair_lines, dt=sim.dt, skin=cfg.engine.skin * cell.mixture.d_min,
             groups=groups, load=load, damping=compaction.damping, gravity=cell.gravity),
         "pair_lines": pair_lines, "area": cell.area, "n_top": len(groups[script.TOP]),
-        "damping_shear": shear.damping, **_common(cfg, cell, tmp),
+        "damping_shear": compaction.damping * SHEAR_DAMPING_FRACTION, **_common(cfg, cell, tmp),
     }
 
 
