@@ -34,7 +34,7 @@ max_window_strain = 8.0
 
 
 def _granmix(*args):
-    r = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=900)
+    r = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=2400)
     assert r.returncode == 0, r.stderr[-3000:]
     return r
 

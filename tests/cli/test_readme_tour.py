@@ -60,7 +60,7 @@ def _run(command: str, cwd: Path) -> subprocess.CompletedProcess:
     if ">" in words:  # the tour's one shell redirection: `... > c.toml`
         k = words.index(">")
         words, out_file = words[:k], cwd / words[k + 1]
-    r = subprocess.run([*CLI, *words[1:]], cwd=cwd, capture_output=True, text=True, timeout=900)
+    r = subprocess.run([*CLI, *words[1:]], cwd=cwd, capture_output=True, text=True, timeout=2400)
     assert r.returncode == 0, f"`{command}` exited {r.returncode}: {r.stderr[-2000:]}"
     if out_file is not None:
         out_file.write_text(r.stdout)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from granmix.cli.app import app
 from granmix.core.errors import InputError
@@ -37,20 +38,22 @@ def print_calibration(cal, console: Console) -> None:
                   f"{len(cal.sweeps)} sweeps")
     if cal.dropped_runs:
         console.print(f"[yellow]left out[/] (no finite I, mu or phi): "
-                      f"{', '.join(cal.dropped_runs)}")
+                      f"{escape(', '.join(cal.dropped_runs))}")
     if cal.unsteady_runs:
         console.print(f"[yellow]not steady[/] (used, flagged in the file): "
-                      f"{', '.join(cal.unsteady_runs)}")
+                      f"{escape(', '.join(cal.unsteady_runs))}")
     for name, law in cal.laws_.items():
-        console.print(f"[bold]{name}[/] ({law.equations}): {law.status}")
+        # Law texts hold brackets ("[/ phi^2]"): escaped, not read as rich markup.
+        console.print(f"[bold]{escape(name)}[/] ({escape(law.equations)}): "
+                      f"{escape(law.status)}")
         if law.missing:
-            console.print(f"  missing: {law.missing}")
+            console.print(f"  missing: {law.missing}", markup=False)
         for text in law.warnings():
-            console.print(f"  [yellow]warning[/]: {text}")
+            console.print(f"  [yellow]warning[/]: {escape(text)}")
         for k, entry in law.coefficients().items():
             lo, hi = entry["ci95"]
             console.print(f"  {k:16s} = {_fmt(entry['value']):>11s}  "
-                          f"95 % [{_fmt(lo)}, {_fmt(hi)}]")
+                          f"95 % [{_fmt(lo)}, {_fmt(hi)}]", markup=False)
         for y, groups in law.tests.items():
             if y == "mu_prediction":
                 continue
