@@ -104,3 +104,21 @@ def test_a_law_the_calibration_lacks_is_refused_not_filled_from_the_paper(tmp_pa
 def test_calibrate_refuses_a_folder_without_a_campaign_table(tmp_path, capsys):
     assert main(["calibrate", str(tmp_path)]) == 2
     assert "campaign.parquet" in capsys.readouterr().err
+
+
+def test_flow_takes_the_laws_of_a_calibration_file(campaign, capsys):
+    """`granmix flow --coefficients` evaluates the calibrated laws for the mixture: its law_mu1
+    is the calibration's (not the paper's) for the same grains."""
+    folder, table = campaign
+    path = folder / "coefficients.toml"
+    capsys.readouterr()
+    assert main(["flow", "plane", "--speed", "0.2", "--height", "20", "--points", "201",
+                 "--phase", "d=5mm", "--coefficients", str(path), "--json"]) == 0
+    calibrated = json.loads(capsys.readouterr().out)
+    mix = Mixture.monodisperse(Phase(diameter=5e-3))
+    want = mixture_params(mix, laws=calibrate(table).laws()).mu1
+    assert calibrated["law_mu1"] == pytest.approx(want, rel=1e-12)
+    assert main(["flow", "plane", "--speed", "0.2", "--height", "20", "--points", "201",
+                 "--phase", "d=5mm", "--json"]) == 0
+    paper = json.loads(capsys.readouterr().out)
+    assert paper["law_mu1"] != pytest.approx(want, rel=1e-6)

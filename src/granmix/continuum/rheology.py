@@ -123,16 +123,10 @@ def from_fit(path, mixture: Mixture) -> LocalRheology:
 
 
 def from_calibration(path, mixture: Mixture) -> LocalRheology:
-    """Hook for a calibration file (re-derived closed-form coefficients).
+    """The closed-form laws of a calibration file (``granmix calibrate``; its schema and version
+    check: docs/calibration.md) evaluated for ``mixture``."""
+    from granmix.rheology.calibration_file import load_laws
 
-    The file format and its version check belong to ``granmix.rheology.calibration``; this
-    function asks that module's ``mixture_params_from_file(path, mixture)`` for the parameters.
-    """
-    try:
-        from granmix.rheology import calibration  # type: ignore[attr-defined]
-    except ImportError:
-        raise InputError("--coefficients", str(path),
-                         "a calibration file, which needs granmix.rheology.calibration "
-                         "(not in this version); use --fit or the paper's laws") from None
-    params = calibration.mixture_params_from_file(path, mixture)
+    params = mixture_params(mixture, laws=load_laws(path))
+    check_params(params, mixture.summary())
     return LocalRheology(params, mixture.D43, mixture.rho_s, source=f"calibration ({path})")
