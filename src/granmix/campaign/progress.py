@@ -172,16 +172,24 @@ def compile_notice(log=None, console: Console | None = None, quiet: bool = False
             "compiling kernels (first run only; about a minute) ...", highlight=False)
 
 
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted with ``spec``, or "?" when it is missing or not a number."""
+    try:
+        return format(float(value), spec)
+    except (TypeError, ValueError):
+        return "?"
+
+
 def log_run_summary(log_path, info: dict, warnings: list[str]) -> None:
     """The end of ``run.log``: steady test, pressure error, timings, and every warning."""
     log = LogFile(log_path)
     steady = ("steady state reached" if info.get("steady")
               else "NOT steady: max_transient_strain reached before the steady test passed")
-    log(f"steady test: {steady} (strain {info.get('steady_strain', float('nan')):.4g})")
+    log(f"steady test: {steady} (strain {_fmt(info.get('steady_strain'), '.4g')})")
     log(f"sampled {info.get('n_snapshots')} snapshots; pressure error "
-        f"{info.get('pressure_error', float('nan')):.3%}; wall time "
-        f"{info.get('wall_time', float('nan')):.1f} s; "
-        f"{info.get('particle_steps_per_second', float('nan')):.3g} particle-steps/s")
+        f"{_fmt(info.get('pressure_error'), '.3%')}; wall time "
+        f"{_fmt(info.get('wall_time'), '.1f')} s; "
+        f"{_fmt(info.get('particle_steps_per_second'), '.3g')} particle-steps/s")
     for w in warnings:
         log(f"warning: {w}")
 

@@ -174,7 +174,7 @@ def run_lammps_experiment(cfg: RunConfig, out, *, mpi: int = 1, label: str = "",
         "target_inertial_number": cfg.state.inertial_number, "pressure": cfg.state.pressure,
         "D43": cell.D43, "rho_s": cell.rho_s, "k_n": sim.law.k_n, "dt": sim.dt, "t_c": sim.t_c,
         "n_particles": cell.n_free, "n_wall_particles": cell.n_frozen,
-        "geometry": cfg.cell.kind, "restarts": 0,
+        "geometry": cfg.cell.kind, "restarts": 0, "resumed_from_step": None,
         "particle_steps_per_second": cell.n_free * result.pop("sampling_steps")
         / max(result.pop("sampling_wall"), 1e-9),
         **extra, **result,
