@@ -160,6 +160,7 @@ def run_lammps_experiment(cfg: RunConfig, out, *, mpi: int = 1, label: str = "",
                       engine=engine, wall_time=time.monotonic() - wall0, restarts=0,
                       sampling_steps=result["sampling_steps"],
                       sampling_wall=result["sampling_wall"])
+    info["resumed_from_step"] = None  # no checkpoints: every LAMMPS run starts at step 0
     atomic_write_json(out / "run.json", info)
     return info
 
