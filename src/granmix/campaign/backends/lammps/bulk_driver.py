@@ -38,8 +38,7 @@ class BulkDriver:
         self.P = job["protocol"]["pressure"]
         self.dt = job["dt"]
         self.seg = self.granularity = int(job["segment_steps"])
-        # d ln Ly / dt = gain (sigma_yy - P), as granmix.engine.BoxServo
-        self.gain = 1.0 / (job["servo_modulus"] * job["servo_time"])
+        self.gain = job["servo_gain"]  # d ln Ly / dt = gain (sigma_yy - P) [1/(Pa s)]
         self.folder = Path(job["dump_folder"])
         self.height_rate = 0.0  # [1/s]
         self._deforming = False

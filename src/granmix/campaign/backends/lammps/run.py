@@ -30,14 +30,13 @@ from granmix.campaign.cells import build_cell_of
 from granmix.campaign.run.record import run_record
 from granmix.config.run import RunConfig
 from granmix.core.errors import GranmixError, InputError
+from granmix.engine.boundary import BP_SERVO_GAIN
 from granmix.protocol import ProtocolSpec, refusal
 from granmix.setup.lammps_data import from_frame, write_lammps_data
 from granmix.snapshots import SnapshotWriter
 from granmix.snapshots.atomic import atomic_write_json, ensure_writable_dir
 
-SEGMENT_STEPS = 20  # servo segment of the Lees-Edwards box (bulk_driver.py)
-SERVO_MODULUS = 10.0  # [P], as granmix.engine.BoxServo
-SERVO_TIME = 50.0  # [t_c], as granmix.engine.BoxServo
+SERVO_SEGMENT_STEPS = 20  # servo segment of the Lees-Edwards box (bulk_driver.py)
 TIMEOUT = 24 * 3600.0  # [s] for one LAMMPS job
 
 
@@ -91,8 +90,9 @@ def _job(cfg: RunConfig, cell, tmp: Path) -> dict:
     return {
         "commands": setup_commands(data_file, pair_commands(sim.law, masses), dt=sim.dt,
                                    skin=cfg.engine.skin * cell.mixture.d_min),
-        "segment_steps": SEGMENT_STEPS,
-        "servo_modulus": SERVO_MODULUS * cfg.state.pressure, "servo_time": SERVO_TIME * sim.t_c,
+        "segment_steps": SERVO_SEGMENT_STEPS,
+        # d ln Ly / dt = gain (sigma_yy - P): the gain the numba engine's BoxServo resolved
+        "servo_gain": float(sim.boundary.params[BP_SERVO_GAIN]),
         **_common(cfg, cell, tmp),
     }
 
