@@ -71,7 +71,7 @@ def _row(info: dict) -> dict:
 
 def plane_bench_config(seed: int = 1) -> RunConfig:
     """The plane-shear cell of the benchmark: Lx = Lz = 14 D43 and 18.4 D43 of bed, about 4000
-    flow grains of 5 mm (monodisperse, SPEC defaults), P = 2 kPa, I = 0.1, no gravity. Loose
+    flow grains of 5 mm (monodisperse, the default law), P = 2 kPa, I = 0.1, no gravity. Loose
     packing at phi 0.35 (the insertion limit; less plate travel than the default 0.3), 40 t_p
     of compaction (the plate travels ~13 D43 at v_c in ~30 t_p) and a 0.3 strain ramp: a
     sheared dense bed."""
