@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -26,6 +25,8 @@ from granmix.campaign.profiles import (
 )
 from granmix.campaign.sweep import plan
 from granmix.config.sweep import load_sweep_config
+
+from .test_sweep_resume import wait_for_rows
 
 PAPER = Path(__file__).resolve().parents[2] / "campaigns" / "paper"
 
@@ -54,20 +55,6 @@ def tiny_campaign(tmp_path):
     return folder
 
 
-def _wait_for_rows(csv, n, proc, timeout=400):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if proc.poll() is not None:
-            return
-        try:
-            if len(pd.read_csv(csv)) >= n:
-                return
-        except (FileNotFoundError, pd.errors.EmptyDataError):
-            pass
-        time.sleep(0.2)
-    raise TimeoutError("the campaign produced no finished run in time")
-
-
 def _status(folder, out):
     status = {}
     for stem, sweep in load_campaign(folder):
@@ -85,7 +72,7 @@ def test_killed_campaign_resumes_exactly_the_missing_jobs(tiny_campaign, tmp_pat
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
-        _wait_for_rows(out / "campaign.csv", 1, proc)
+        wait_for_rows(out / "campaign.csv", 1, proc)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)  # the whole group: the pool's workers too

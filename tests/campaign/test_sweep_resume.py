@@ -33,7 +33,8 @@ def tiny_sweep(tmp_path):
     return path
 
 
-def _wait_for_rows(csv, n, proc, timeout=300):
+def wait_for_rows(csv, n, proc, timeout=400):
+    """Until the results table of a running sweep or campaign has n rows (or proc ended)."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         if proc.poll() is not None:
@@ -44,7 +45,7 @@ def _wait_for_rows(csv, n, proc, timeout=300):
         except (FileNotFoundError, pd.errors.EmptyDataError):
             pass
         time.sleep(0.2)
-    raise TimeoutError("the sweep produced no finished run in time")
+    raise TimeoutError(f"no {n} finished runs in {csv} within {timeout} s")
 
 
 def test_killed_sweep_resumes_exactly_the_missing_and_corrupt_runs(tiny_sweep, tmp_path):
@@ -55,7 +56,7 @@ def test_killed_sweep_resumes_exactly_the_missing_and_corrupt_runs(tiny_sweep, t
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
-        _wait_for_rows(out / "results.csv", 1, proc)
+        wait_for_rows(out / "results.csv", 1, proc)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)  # the whole group: the pool's workers too

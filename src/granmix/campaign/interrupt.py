@@ -18,13 +18,13 @@ from __future__ import annotations
 import json
 import os
 import signal
-import threading
 from pathlib import Path
 
+from granmix.campaign.run.signals import StopSignals
 from granmix.core.errors import GranmixError
 
 STOP_FILE = ".stop"
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
+SIGNALS = StopSignals.SIGNALS
 
 
 class StopRequest:
@@ -56,30 +56,9 @@ def ignore_stop_signals() -> None:
         signal.signal(s, signal.SIG_IGN)
 
 
-class ParentSignals:
-    """While active (main thread only), the first SIGINT / SIGTERM sets :attr:`signum`; a second
-    one raises KeyboardInterrupt (stop at once). Previous handlers come back on exit."""
-
-    def __init__(self):
-        self.signum: int | None = None
-        self.enabled = threading.current_thread() is threading.main_thread()
-        self._previous: dict = {}
-
-    def _handle(self, signum, _frame):
-        if self.signum is not None:
-            raise KeyboardInterrupt
-        self.signum = signum
-
-    def __enter__(self) -> ParentSignals:
-        if self.enabled:
-            for s in SIGNALS:
-                self._previous[s] = signal.signal(s, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for s, handler in self._previous.items():
-            signal.signal(s, handler)
-        self._previous.clear()
+# The parent's handlers are a run's: the first SIGINT / SIGTERM sets ``signum``, a second one
+# raises KeyboardInterrupt (stop at once); previous handlers come back on exit.
+ParentSignals = StopSignals
 
 
 class SweepInterrupted(GranmixError):

@@ -1,6 +1,7 @@
 """Per-phase fields of a mixture: each phase's share of the mixture's fields (docs/phases.md).
 
-For the flowing grains of phase p (the mixture fields of docs/coarse-graining.md, restricted to the phase):
+For the flowing grains of phase p (the mixture fields of docs/coarse-graining.md, restricted
+to the phase):
 
 - rho_p = sum_{i in p} m psi, phi_p = sum_{i in p} V psi, j_p = sum_{i in p} m v psi;
 - kinetic stress share sigma^k_p = sum_{i in p} m (v - V)(v - V) psi, fluctuations about the
