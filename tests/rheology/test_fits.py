@@ -19,7 +19,6 @@ from granmix.core.errors import InputError
 from granmix.rheology.fits import (
     MU_NAMES,
     PHI_NAMES,
-    fit_line,
     fit_mu_of_I,
     fit_phi_of_I,
     law_curve,
@@ -27,6 +26,7 @@ from granmix.rheology.fits import (
     phi_start,
 )
 from granmix.rheology.model import MONODISPERSE, RheologyParams
+from granmix.rheology.parity_line import fit_line
 
 TRIALS = 200
 MIN_COVERED = 180  # 90 % of 200, see the module docstring

@@ -16,8 +16,8 @@ from granmix.figures.style import (
     new_figure,
     panel_title,
 )
-from granmix.rheology.fits import fit_line
 from granmix.rheology.model import RheologyParams
+from granmix.rheology.parity_line import fit_line
 
 MIN_POINTS_FOR_LINE = 3  # a line and its band need n - 2 >= 1 degrees of freedom
 
