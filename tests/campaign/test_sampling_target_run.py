@@ -56,7 +56,7 @@ def test_a_run_samples_to_its_target_and_cg_reports_the_same_error(tmp_path):
     cg_err = summary["mu"]["stderr"] / abs(summary["mu"]["value"])
     assert run_err == pytest.approx(cg_err, rel=0.05)
     if info["sampling_ended_by"] == "target":
-        assert cg_err <= 0.03 and summary["mu"]["converged"]
+        assert cg_err <= 0.03 and summary["mu"]["block_converged"]
 
 
 def test_sampling_target_settings_are_checked_by_name():

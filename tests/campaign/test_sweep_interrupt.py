@@ -102,7 +102,12 @@ def _interrupt(config, out, signum, to_group):
 
 
 def _chain(config, out, reference, stops):
-    steps: dict[str, int] = {}
+    """Stop and resume a 2-job sweep once per entry of ``stops``. Every stop must catch a
+    running job; a job may finish between the stop request and its next safe point (a resumed
+    job near its end), so each job is checked against the stops that caught it: its last
+    checkpoint step is where run.json says it resumed, its restarts the stops that caught it."""
+    last_step: dict[str, int] = {}
+    caught: dict[str, int] = {}
     for signum, to_group in stops:
         code, lines, children = _interrupt(config, out, signum, to_group)
         assert len(children) >= 2, children  # two workers (+ the resource tracker) ran
@@ -111,8 +116,12 @@ def _chain(config, out, reference, stops):
         assert "Traceback" not in "\n".join(lines)
         steps = {m[1]: int(m[2]) for m in
                  (re.match(r"\s+(\S+): checkpoint at step (\d+)", ln) for ln in lines) if m}
-        assert len(steps) == 2, lines
+        assert steps, lines
+        for job, step in steps.items():
+            last_step[job] = step
+            caught[job] = caught.get(job, 0) + 1
         assert not (out / ".stop").exists()
+    assert len(last_step) == 2  # each job was stopped mid-run at least once
     done = subprocess.run(CLI + ["sweep", str(config), "--out", str(out), "--workers", "2",
                                  "--quiet"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -120,9 +129,9 @@ def _chain(config, out, reference, stops):
     table = pd.read_parquet(out / "results.parquet")
     pd.testing.assert_frame_equal(table.drop(columns=TIMING), ref_table.drop(columns=TIMING),
                                   check_exact=True)
-    for job, step in steps.items():  # resumed from the last interruption's checkpoint
+    for job, step in last_step.items():  # resumed from its last checkpoint, not restarted
         run = json.loads((out / "runs" / job / "run.json").read_text())
-        assert run["resumed_from_step"] == step > 0 and run["restarts"] == len(stops)
+        assert run["resumed_from_step"] == step > 0 and run["restarts"] == caught[job]
         assert_same_snapshots(ref_out / "runs" / job / "snapshots.h5",
                               out / "runs" / job / "snapshots.h5")
 

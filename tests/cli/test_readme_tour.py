@@ -5,11 +5,14 @@ works. Only the sizes are the test's: the example config is shrunk after ``run -
 it (a 4 x 4 x 6 D43 cell, short windows), and the sweep config the tour assumes (``s.toml``) is
 that config in a small Lees-Edwards box with five inertial numbers; the folder the tour's
 ``campaign`` row names (``campaigns/paper``, relative to the working folder) holds that one sweep.
-``granmix demo`` (a few minutes of DEM) runs as written in the slow suite.
+The whole tour (a few minutes of DEM) runs in the slow suite; the default suite runs the rows
+that need no DEM as written and checks that every option the other rows use is one their
+sub-command offers. ``granmix demo`` runs as written in the slow suite.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
 import subprocess
@@ -42,12 +45,15 @@ def _shrink_run_config(path: Path) -> None:
     cfg["cell"].update(length_x=4.0, length_z=4.0, bed_height=6.0)
     cfg["protocol"].update(compaction_time=10.0, steady_window_strain=0.5,
                            max_transient_strain=2.0)
-    cfg["sampling"].update(window_strain=0.5)
+    cfg["sampling"].update(window_strain=2.0)
     path.write_text(tomli_w.dumps(cfg))
-    sweep = dict(cfg, cell={"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0,
-                            "bed_height": 5.0},
+    # Six points in a 6^3 D43 box, 2 strain each: enough that a point or two flagged (pressure
+    # error > 1 %: measured 1.1 % at I = 0.15 once) leaves mu(I) and phi(I) determined.
+    sweep = dict(cfg, cell={"kind": "lees_edwards", "length_x": 6.0, "length_z": 6.0,
+                            "bed_height": 6.0},
                  state={"pressure": 2000.0},
-                 sweep={"inertial_numbers": [0.02, 0.05, 0.1, 0.2, 0.5], "label": "tour"})
+                 sweep={"inertial_numbers": [0.02, 0.03, 0.05, 0.08, 0.12, 0.2],
+                        "label": "tour"})
     (path.parent / "s.toml").write_text(tomli_w.dumps(sweep))
     campaign = path.parent / "campaigns" / "paper"
     campaign.mkdir(parents=True)
@@ -73,6 +79,28 @@ def test_the_tour_table_lists_only_commands_this_test_knows():
     assert {shlex.split(c)[1] for c in commands} <= KNOWN
 
 
+NO_DEM = {"predict", "flow", "--version"}
+
+
+def test_tour_rows_without_dem_run_and_every_option_exists(tmp_path):
+    ran = set()
+    for command in tour_commands():
+        words = shlex.split(command)
+        sub = words[1]
+        if sub in NO_DEM or (sub == "run" and "--example" in words):
+            _run(command, tmp_path)
+            ran.add(sub)
+            continue
+        r = subprocess.run([*CLI, sub, "--help"], capture_output=True, text=True, timeout=120,
+                           env={**os.environ, "COLUMNS": "200"})
+        assert r.returncode == 0, r.stderr
+        for option in (w.split("=")[0] for w in words[2:] if w.startswith("--")):
+            assert option in r.stdout, f"`{command}`: {option} is not an option of {sub}"
+    assert NO_DEM | {"run"} <= ran
+    assert (tmp_path / "c.toml").read_text().startswith("# granmix run config")
+
+
+@pytest.mark.slow
 def test_every_tour_command_runs_as_written(tmp_path):
     ran = []
     for command in tour_commands():
