@@ -25,15 +25,16 @@ from granmix.config.sweep import load_sweep_config
 from .test_checkpoint_resume import assert_same_snapshots
 
 SWEEP = {
-    "sweep": {"inertial_numbers": [0.3, 0.5], "label": "interrupt"},
+    "sweep": {"inertial_numbers": [0.05, 0.08], "label": "interrupt"},
     "seed": 3,
     "cell": {"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0, "bed_height": 5.0},
     "state": {"pressure": 2000.0},
     "protocol": {"compaction_time": 4.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
                  "steady_rel_tol": 0.5, "max_transient_strain": 0.3},
     "sampling": {"interval_strain": 0.05, "window_strain": 0.2},
-    # ~20 checkpoints over a job's ~20000 steps: a session that runs a second has written one
-    "checkpoint": {"every_steps": 1000},
+    # Low I: a job takes >~1e5 steps (seconds on an idle core), so a resumed job is still
+    # running when the test has seen its next checkpoint and sends the next signal.
+    "checkpoint": {"every_steps": 2000},
 }
 TIMING = ["particle_steps_per_second"]  # wall-clock: the only column allowed to differ
 CLI = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
@@ -70,9 +71,10 @@ def _newest(job_dir) -> int:
     return found[-1][0] if found else 0
 
 
-def _interrupt(config, out, signum, to_group):
-    """Start the sweep, wait until both jobs have checkpointed in this session, send the signal;
-    returns (exit code, stderr lines, PIDs seen in the group while it ran)."""
+def _interrupt(config, out, signum, to_group, wait_for_all=True):
+    """Start the sweep, wait until both jobs (or, ``wait_for_all=False``, one of them: a resumed
+    job may be near its end) have checkpointed in this session, send the signal; returns
+    (exit code, stderr lines, PIDs seen in the group while it ran)."""
     cmd = CLI + ["sweep", str(config), "--out", str(out), "--workers", "2", "--quiet"]
     jobs = [out / "runs" / n for n, _ in load_sweep_config(config).run_configs()]
     before = {j: _newest(j) for j in jobs}
@@ -81,7 +83,8 @@ def _interrupt(config, out, signum, to_group):
     seen: set[int] = set()
     try:
         t0 = time.monotonic()
-        while not all(_newest(j) > before[j] for j in jobs):
+        enough = all if wait_for_all else any
+        while not enough(_newest(j) > before[j] for j in jobs):
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() - t0 < 180, "the jobs wrote no checkpoint in time"
             seen.update(_group(proc.pid))
@@ -108,8 +111,8 @@ def _chain(config, out, reference, stops):
     checkpoint step is where run.json says it resumed, its restarts the stops that caught it."""
     last_step: dict[str, int] = {}
     caught: dict[str, int] = {}
-    for signum, to_group in stops:
-        code, lines, children = _interrupt(config, out, signum, to_group)
+    for k, (signum, to_group) in enumerate(stops):
+        code, lines, children = _interrupt(config, out, signum, to_group, wait_for_all=k == 0)
         assert len(children) >= 2, children  # two workers (+ the resource tracker) ran
         assert code == 128 + signum, lines
         assert lines[-1] == f"continue with: granmix sweep {config} --out {out} --workers 2"
@@ -159,7 +162,7 @@ def test_editing_the_list_reruns_only_new_points_and_reports_stale_folders(
     ref_out, ref_table = reference
     out = tmp_path / "out"
     shutil.copytree(ref_out, out)
-    stale = out / "runs" / "00_I0.3_0123456789"  # e.g. a folder of the position-named layout
+    stale = out / "runs" / "00_I0.05_0123456789"  # e.g. a folder of the position-named layout
     stale.mkdir()
     (stale / "run.json").write_text("{}")
     mtimes = {p.name: (p / "snapshots.h5").stat().st_mtime_ns
@@ -172,13 +175,13 @@ def test_editing_the_list_reruns_only_new_points_and_reports_stale_folders(
         return SweepConfig.from_dict(doc)
 
     # a point inserted in front, the others reordered: only the new one is to run
-    status = {p.name: s for p, _, s in plan(edited(sweep={"inertial_numbers": [0.4, 0.5, 0.3]}),
+    status = {p.name: s for p, _, s in plan(edited(sweep={"inertial_numbers": [0.06, 0.08, 0.05]}),
                                             out)}
     assert sorted(status.values()) == ["complete", "complete", "missing"]
     # another checkpoint cadence computes the same: nothing to run
     assert {s for _, _, s in plan(edited(checkpoint={"every_steps": 5000}), out)} == \
         {"complete"}
-    table = run_sweep(edited(sweep={"inertial_numbers": [0.5, 0.3]}), out, workers=2)
+    table = run_sweep(edited(sweep={"inertial_numbers": [0.08, 0.05]}), out, workers=2)
     err = capsys.readouterr().err
     assert f"stale: runs/{stale.name} is no point of this sweep" in err
     assert json.loads((out / "sweep_status.json").read_text())["stale"] == [stale.name]
