@@ -226,6 +226,15 @@ def monodisperse_law(cols, sweeps, mu_ref, rho_ref) -> LawResult:
 
 
 # ------------------------------------------------------------------ density collapse
+
+def _needs(data: str | None, reference: LawResult, reference_name: str) -> str:
+    """What a law lacks, in words: the data it needs (None: present) and its reference law
+    when that is not calibrated; "" when nothing is missing."""
+    what = [data] if data else []
+    if not reference.calibrated:
+        what.append(reference_name)
+    return " and ".join(what)
+
 def density_collapse(cols, sweeps, mono: LawResult, mu_ref, rho_ref) -> LawResult:
     """Do the density sets (monodisperse at other densities, density mixtures) fall on the
     monodisperse curves with I built on rho_s? chi2 test of each set and of all of them."""
@@ -234,11 +243,10 @@ def density_collapse(cols, sweeps, mono: LawResult, mu_ref, rho_ref) -> LawResul
         (s.family == "monodisperse" and close_to(s.friction, mu_ref)
          and not close_to(s.density, rho_ref))
         or (s.family == "density_mixture" and close_to(s.friction, mu_ref)))]
-    if not sel or not mono.calibrated:
-        what = [] if sel else ["monodisperse sweeps at another density or density mixtures"]
-        if not mono.calibrated:
-            what.append("the monodisperse law")
-        return LawResult("density_collapse", eq, "missing", missing=" and ".join(what))
+    missing = _needs(None if sel else "monodisperse sweeps at another density or density "
+                     "mixtures", mono, "the monodisperse law")
+    if missing:
+        return LawResult("density_collapse", eq, "missing", missing=missing)
     curves = {"mu": mu_of_I, "phi": phi_of_I}
     tests = _agreement_tests(cols, sel, mono.fits,
                              lambda name, group, pts: lambda th, I: curves[name](I, *th))
@@ -364,11 +372,10 @@ def friction_mixing(cols, sweeps, friction: LawResult, sweep_fits: bool = True) 
     the rule's (:func:`measured_vs_law`)."""
     eq = "eqs. 22-27 (X_mix = sum_i eps_i X(mu_p,i))"
     sel = [s for s in sweeps if s.family == "friction_mixture"]
-    if not sel or not friction.calibrated:
-        what = [] if sel else ["friction mixtures (one diameter, several frictions)"]
-        if not friction.calibrated:
-            what.append("the friction law")
-        return LawResult("friction_mixing", eq, "missing", missing=" and ".join(what))
+    missing = _needs(None if sel else "friction mixtures (one diameter, several frictions)",
+                     friction, "the friction law")
+    if missing:
+        return LawResult("friction_mixing", eq, "missing", missing=missing)
 
     makers = {"mu": _friction_mu_model, "phi": _friction_phi_model}
     tests = _agreement_tests(cols, sel, friction.fits, lambda name, group, pts:
@@ -408,15 +415,13 @@ def size_corrections(cols, sweeps, mono: LawResult, mu_ref,
     sel = [s for s in sweeps if s.family == "size_mixture" and mu_ref is not None
            and close_to(s.friction, mu_ref)]
     design = np.array([[1.0, s.delta, s.S * s.delta**2] for s in sel]).reshape(-1, 3)
-    what = []
-    if len(sel) < 4 or np.linalg.matrix_rank(design) < 3:
-        what.append(f"size mixtures at the reference friction spanning delta and S delta^2 "
-                    f"independently, >= 4 of them (have {len(sel)})")
-    if not mono.calibrated:
-        what.append("the monodisperse law")
-    if what:
+    spanned = len(sel) >= 4 and np.linalg.matrix_rank(design) >= 3
+    missing = _needs(None if spanned else "size mixtures at the reference friction spanning "
+                     f"delta and S delta^2 independently, >= 4 of them (have {len(sel)})",
+                     mono, "the monodisperse law")
+    if missing:
         return LawResult("size_corrections", eq, "missing", tuple(s.label for s in sel),
-                         missing=" and ".join(what))
+                         missing=missing)
     base = {**mono.fits["mu"].params, **mono.fits["phi"].params}
     free = [_starts(points(cols, [s])) for s in sel]  # per-sweep starting parameters
     pts = points(cols, sel)
