@@ -3,15 +3,12 @@ window until the mu error is below target (or its cap), and the errors it stoppe
 ones ``granmix cg`` then reports for the same snapshots."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from granmix.config.run import RunConfig
 
-CLI = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
-       "sys.exit(main(sys.argv[1:]))"]
+from .test_shear_cell import granmix
 
 TARGETED = """
 seed = 2
@@ -33,18 +30,12 @@ max_window_strain = 8.0
 """
 
 
-def _granmix(*args):
-    r = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=2400)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return r
-
-
 def test_a_run_samples_to_its_target_and_cg_reports_the_same_error(tmp_path):
     cfg = tmp_path / "t.toml"
     cfg.write_text(TARGETED)
     out = tmp_path / "t"
-    _granmix("run", str(cfg), "--out", str(out), "--quiet")
-    _granmix("cg", str(out))
+    granmix("run", str(cfg), "--out", str(out), "--quiet")
+    granmix("cg", str(out))
     info = json.loads((out / "run.json").read_text())
     summary = json.loads((out / "summary.json").read_text())
     assert info["sampling_ended_by"] in ("target", "cap")

@@ -17,7 +17,7 @@ CLI = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
 
 
 def granmix(*args, check=True):
-    r = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=600)
+    r = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=2400)  # a bound
     if check:
         assert r.returncode == 0, r.stderr[-3000:]
     return r
