@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import tomli_w
@@ -139,3 +140,33 @@ def test_quick_profile_shrinks_every_paper_config_the_same_way(path):
     assert a["protocol"]["compaction_time"] == b["protocol"]["compaction_time"]
     assert apply_profile(quick, "quick")[1] == {}  # applying it twice changes nothing more
     assert apply_profile(sweep, "paper") == (sweep, {})
+
+
+def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
+    """The sets the reproduction needs, each as 6 log-spaced I over 3e-3..0.5 in a cube box,
+    the mixture and the pressure untouched, and sampling to the campaign's error targets."""
+    from granmix.campaign.profiles import REDUCED_SWEEPS, profile_includes
+
+    stems = {p.stem for p in PAPER.glob("*.toml")}
+    assert set(REDUCED_SWEEPS) <= stems  # every named set is shipped
+    assert not profile_includes("reduced", "3_gravity_mono_5mm")
+    assert profile_includes("quick", "3_gravity_mono_5mm")
+    for stem in ("1a_density_1050", "2a_bidisperse_2-5mm"):
+        sweep = load_sweep_config(PAPER / f"{stem}.toml")
+        reduced, changes = apply_profile(sweep, "reduced")
+        before = sweep.run_configs()[0][1].resolved()
+        runs = [c.resolved() for _, c in reduced.run_configs()]
+        targets = sorted(c["state"]["inertial_number"] for c in runs)
+        assert len(targets) == 6
+        assert targets[0] == pytest.approx(3e-3) and targets[-1] == pytest.approx(0.5)
+        assert np.allclose(np.diff(np.log(targets)), np.log(0.5 / 3e-3) / 5)
+        for c in runs:
+            assert c["cell"]["kind"] == "lees_edwards"
+            assert c["cell"]["length_x"] == c["cell"]["length_z"] == c["cell"]["bed_height"]
+            assert c["mixture"] == before["mixture"]
+            assert c["state"]["pressure"] == before["state"]["pressure"]
+            assert c["sampling"]["target_mu_stderr"] == 0.02
+        assert changes["cell"][0]["kind"] == "plane_shear"
+    mono = apply_profile(load_sweep_config(PAPER / "1a_density_1050.toml"), "reduced")[0]
+    bi = apply_profile(load_sweep_config(PAPER / "2a_bidisperse_2-5mm.toml"), "reduced")[0]
+    assert (mono.run_configs()[0][1].cell.length_x > bi.run_configs()[0][1].cell.length_x)

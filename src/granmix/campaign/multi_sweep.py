@@ -27,7 +27,7 @@ import pandas as pd
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from granmix.campaign.jobs import execute_job, results_row
-from granmix.campaign.profiles import apply_profile
+from granmix.campaign.profiles import apply_profile, profile_includes
 from granmix.campaign.sweep import local_executor, plan, write_results
 from granmix.config.mixture import read_toml
 from granmix.config.sweep import SweepConfig
@@ -90,6 +90,8 @@ def run_campaign(folder, out, *, profile: str = "paper", workers: int | None = N
     folder, out = Path(folder), ensure_writable_dir(Path(out))
     sweeps = []
     for stem, sweep in load_campaign(folder):
+        if not profile_includes(profile, stem):
+            continue
         shrunk, changes = apply_profile(sweep, profile)
         sweeps.append((stem, shrunk, changes))
     _start_folder(out, folder, profile, [s for s, _, _ in sweeps])

@@ -23,7 +23,7 @@ import numpy as np
 from granmix.config.sweep import SweepConfig
 from granmix.core.errors import InputError
 
-PROFILES = ("paper", "quick")
+PROFILES = ("paper", "quick", "reduced")
 QUICK_POINTS = 6
 QUICK_LENGTH = 6.0  # [D43]
 QUICK_BED = 10.0  # [D43]
@@ -52,6 +52,8 @@ def apply_profile(sweep: SweepConfig, profile: str) -> tuple[SweepConfig, dict]:
         raise InputError("--profile", profile, " or ".join(PROFILES))
     if profile == "paper":
         return sweep, {}
+    if profile == "reduced":
+        return _reduced(sweep)
     spec = sweep.sweep.model_dump()
     base = copy.deepcopy(sweep.base)
     changes: dict[str, list] = {}
@@ -73,3 +75,44 @@ def apply_profile(sweep: SweepConfig, profile: str) -> tuple[SweepConfig, dict]:
         changes[f"{section}.{key}"] = [old, cap]
     spec = {k: v for k, v in spec.items() if v is not None}
     return SweepConfig.from_dict({"sweep": spec, **base}, "quick profile"), changes
+
+
+# The reduced reproduction campaign: the paper's sets that test its friction law, density
+# collapse, mixture rules and size corrections, in the Lees-Edwards box (docs/campaign.md,
+# "Profiles"; the wall cells are docs/cells.md's).
+REDUCED_SWEEPS = (
+    "1c_friction_0.09", "1c_friction_0.25", "1a_density_1050", "1c_friction_0.8",
+    "1a_density_500", "1a_density_2500", "1b_diameter_2mm",
+    "1d_density_500-2500", "1d_density_1050-2500",
+    "1e_friction_0.09-0.53", "1e_friction_0.25-0.8",
+    "2a_bidisperse_2-5mm", "2a_bidisperse_3-5mm", "2a_bidisperse_1.75-5mm",
+    "2b_tridisperse_5-3-2mm",
+)
+REDUCED_I = {"start": 3e-3, "stop": 0.5, "num": 6}
+REDUCED_BOX = 8.0  # [D43] cube side, one size
+REDUCED_BOX_SIZES = 7.0  # [D43] cube side, size mixtures (~1100 grains for 2-5 mm)
+REDUCED_PROTOCOL = {"compaction_time": 30.0, "ramp_strain": 0.2, "steady_window_strain": 1.0,
+                    "steady_rel_tol": 0.05, "max_transient_strain": 3.0}
+REDUCED_SAMPLING = {"interval_strain": 0.05, "window_strain": 1.0, "target_mu_stderr": 0.02,
+                    "target_phi_stderr": 0.001, "max_window_strain": 3.0}
+
+
+def profile_includes(profile: str, stem: str) -> bool:
+    """Whether the sweep config ``stem`` belongs to ``profile`` (all do but for ``reduced``)."""
+    return profile != "reduced" or stem in REDUCED_SWEEPS
+
+
+def _reduced(sweep: SweepConfig) -> tuple[SweepConfig, dict]:
+    resolved = sweep.run_configs()[0][1].resolved()
+    sizes = {p["diameter_mm"] for p in resolved["mixture"]["phase"] or []}
+    side = REDUCED_BOX if len(sizes) <= 1 else REDUCED_BOX_SIZES
+    cell = {"kind": "lees_edwards", "length_x": side, "length_z": side, "bed_height": side}
+    base = {**copy.deepcopy(sweep.base), "cell": cell, "protocol": dict(REDUCED_PROTOCOL),
+            "sampling": dict(REDUCED_SAMPLING)}
+    changes = {"sweep": [sweep.sweep.model_dump(exclude_none=True), {"log_range": REDUCED_I}],
+               "cell": [resolved["cell"], cell], "protocol": [resolved["protocol"],
+               REDUCED_PROTOCOL], "sampling": [resolved["sampling"], REDUCED_SAMPLING]}
+    spec = {"log_range": dict(REDUCED_I)}
+    if sweep.sweep.label:
+        spec["label"] = sweep.sweep.label
+    return SweepConfig.from_dict({"sweep": spec, **base}, "reduced profile"), changes

@@ -15,7 +15,8 @@ def campaign(
     out: Path = typer.Option(..., "--out", "-o", help="Campaign folder."),
     profile: str = typer.Option("paper", "--profile",
                                 help="paper: the configs as shipped; quick: every config "
-                                     "shrunk the same way (docs/campaign.md)."),
+                                     "shrunk the same way; reduced: the reproduction subset in the "
+                                     "Lees-Edwards box (docs/campaign.md)."),
     workers: int = typer.Option(None, "--workers", "-j", help="Parallel runs (default: cores)."),
     dask: str = typer.Option(None, "--dask", help="tcp://HOST:PORT or local:N (Dask cluster)."),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
