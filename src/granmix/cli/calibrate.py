@@ -102,3 +102,28 @@ def campaign_figures(folder: Path, out: Path | None, coefficients: Path | None) 
     laws = load_laws(coefficients) if coefficients is not None else None
     return write_campaign_figures(read_campaign_table(folder), out or folder / "figures",
                                   laws=laws)
+
+
+@app.command()
+def fidelity(
+    campaign_dir: Path = typer.Argument(..., help="A campaign folder (campaign.parquet)."),
+    out: Path = typer.Option(..., "--out", "-o", help="The report (markdown); its figures go "
+                                                      "in a folder of the same stem beside it."),
+    coefficients: Path = typer.Option(None, "--coefficients",
+                                      help="Calibration (default: DIR/coefficients.toml)."),
+    figures: bool = typer.Option(True, "--figures/--no-figures",
+                                 help="Draw the campaign figures beside the page."),
+):
+    """How far a campaign reproduces the paper: a verdict per published result."""
+    from granmix.figures.fidelity_report import write_fidelity_report
+    from granmix.rheology.calibration_file import load_laws, read_document
+
+    coefficients = coefficients or Path(campaign_dir) / "coefficients.toml"
+    if not coefficients.is_file():
+        raise InputError("--coefficients", str(coefficients),
+                         "a calibration file (run granmix calibrate DIR first)")
+    command = f"granmix fidelity {campaign_dir} --out {out}" + ("" if figures else " --no-figures")
+    path = write_fidelity_report(campaign_dir, out, table=read_campaign_table(campaign_dir),
+                                 doc=read_document(coefficients), laws=load_laws(coefficients),
+                                 command=command, figures=figures)
+    typer.echo(f"fidelity report written to {path}")

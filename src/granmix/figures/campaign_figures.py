@@ -41,7 +41,7 @@ from granmix.figures.style import (
     series_of,
 )
 from granmix.materials import Mixture, Phase
-from granmix.rheology.calibration_table import FAMILIES, classify
+from granmix.rheology.calibration_table import FAMILIES, classify, phases_mixture
 from granmix.rheology.model import PAPER_LAWS, Laws, RheologyParams, mixture_params
 from granmix.rheology.scaling_fits import PAPER_CUBICS, cubic, scaled_stress_ratio
 
@@ -52,11 +52,7 @@ FAMILY_TITLES = {"monodisperse": "monodisperse", "density_mixture": "density mix
 
 def sweep_mixture(phases_json: str) -> Mixture:
     """The Mixture of a campaign row's ``phases`` column."""
-    phases = json.loads(phases_json)
-    return Mixture(tuple(Phase(name=str(k), diameter=float(p["diameter"]),
-                               density=float(p["density"]), friction=float(p["friction"]))
-                         for k, p in enumerate(phases)),
-                   tuple(float(p["fraction"]) for p in phases))
+    return phases_mixture("campaign table", phases_json)
 
 
 def _params(mix: Mixture, laws: Laws | None) -> RheologyParams | None:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granmix.core.errors import InputError
+from granmix.materials import Phase
 from granmix.materials.mixture import Mixture, PSDWeighting
 
 FAMILIES = ("monodisperse", "density_mixture", "friction_mixture", "size_mixture", "other")
@@ -95,6 +96,15 @@ def _phases(label: str, raw) -> list[dict]:
         raise InputError(f"campaign table: phases of sweep {label!r}", raw,
                          "a JSON list of {diameter, density, friction, fraction}")
     return [p for p in phases if float(p["fraction"]) > 0]
+
+
+def phases_mixture(label: str, raw) -> Mixture:
+    """The Mixture of a campaign row's ``phases`` column (volume fractions)."""
+    phases = _phases(label, raw)
+    return Mixture(tuple(Phase(name=str(k), diameter=float(p["diameter"]),
+                               density=float(p["density"]), friction=float(p["friction"]))
+                         for k, p in enumerate(phases)),
+                   tuple(float(p["fraction"]) for p in phases))
 
 
 def check_table(table) -> None:
