@@ -17,7 +17,6 @@ A sweep whose mixture needs a law the calibration lacks is drawn with the paper'
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +39,7 @@ from granmix.figures.style import (
     save,
     series_of,
 )
-from granmix.materials import Mixture, Phase
+from granmix.materials import Mixture
 from granmix.rheology.calibration_table import FAMILIES, classify, phases_mixture
 from granmix.rheology.model import PAPER_LAWS, Laws, RheologyParams, mixture_params
 from granmix.rheology.scaling_fits import PAPER_CUBICS, cubic, scaled_stress_ratio
