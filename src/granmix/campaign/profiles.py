@@ -93,8 +93,9 @@ REDUCED_BOX = 8.0  # [D43] cube side, one size
 REDUCED_BOX_SIZES = 7.0  # [D43] cube side, size mixtures (~1100 grains for 2-5 mm)
 REDUCED_PROTOCOL = {"compaction_time": 30.0, "ramp_strain": 0.2, "steady_window_strain": 1.0,
                     "steady_rel_tol": 0.05, "max_transient_strain": 3.0}
-REDUCED_SAMPLING = {"interval_strain": 0.05, "window_strain": 1.0, "target_mu_stderr": 0.02,
-                    "target_phi_stderr": 0.001, "max_window_strain": 3.0}
+# A fixed window: sampling to a target error measures every snapshot while running, and on
+# 60 snapshots of 567 grains its blocking test rarely converges, so every run ran to the cap.
+REDUCED_SAMPLING = {"interval_strain": 0.05, "window_strain": 1.5}
 
 
 def profile_includes(profile: str, stem: str) -> bool:
