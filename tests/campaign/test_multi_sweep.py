@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +66,14 @@ def _status(folder, out):
     return status
 
 
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 def test_killed_campaign_resumes_exactly_the_missing_jobs(tiny_campaign, tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
@@ -74,9 +83,17 @@ def test_killed_campaign_resumes_exactly_the_missing_jobs(tiny_campaign, tmp_pat
                             stderr=subprocess.DEVNULL)
     try:
         wait_for_rows(out / "campaign.csv", 1, proc)
+        # The parent alone, as `kill -9 PID` or the OOM killer does: its workers (which ignore
+        # SIGTERM) must not outlive it.
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 60
+        while _group_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _group_alive(proc.pid), "a worker outlived the killed campaign"
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)  # the whole group: the pool's workers too
+        if _group_alive(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     status = _status(tiny_campaign, out)
     assert len(status) == 4

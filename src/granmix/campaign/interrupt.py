@@ -15,15 +15,18 @@ killed; every checkpoint written before is intact (checkpoints are written atomi
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import signal
+import sys
 from pathlib import Path
 
 from granmix.campaign.run.signals import StopSignals
 from granmix.core.errors import GranmixError
 
 STOP_FILE = ".stop"
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 SIGNALS = StopSignals.SIGNALS
 
 
@@ -49,11 +52,30 @@ class StopRequest:
         self.path.unlink(missing_ok=True)
 
 
+def die_with_parent() -> bool:
+    """Ask the kernel to SIGKILL this process when its parent dies (Linux ``prctl``
+    PR_SET_PDEATHSIG); returns whether it could. A worker that ignores SIGTERM would otherwise
+    outlive a parent killed alone (``kill PID``, the OOM killer, SIGKILL) and run its job to the
+    end unwatched; killed, its job resumes from its last checkpoint."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        ok = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+    if ok and os.getppid() == 1:  # the parent died before the request: follow it now
+        os.kill(os.getpid(), signal.SIGKILL)
+    return ok
+
+
 def ignore_stop_signals() -> None:
     """Worker initializer: SIGINT and SIGTERM are the parent's to handle (a group Ctrl-C or a
-    scheduler's SIGTERM reaches the workers too); they stop through the stop request."""
+    scheduler's SIGTERM reaches the workers too); they stop through the stop request. The
+    worker dies with its parent (:func:`die_with_parent`)."""
     for s in SIGNALS:
         signal.signal(s, signal.SIG_IGN)
+    die_with_parent()
 
 
 # The parent's handlers are a run's: the first SIGINT / SIGTERM sets ``signum``, a second one
