@@ -182,7 +182,7 @@ def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
             assert c["cell"]["length_x"] == c["cell"]["length_z"] == c["cell"]["bed_height"]
             assert c["mixture"] == before["mixture"]
             assert c["state"]["pressure"] == before["state"]["pressure"]
-            assert c["sampling"]["window_strain"] == 1.5
+            assert c["sampling"]["window_strain"] == 1.0
         assert changes["cell"][0]["kind"] == "plane_shear"
     mono = apply_profile(load_sweep_config(PAPER / "1a_density_1050.toml"), "reduced")[0]
     bi = apply_profile(load_sweep_config(PAPER / "2a_bidisperse_2-5mm.toml"), "reduced")[0]

@@ -89,13 +89,13 @@ REDUCED_SWEEPS = (
     "2b_tridisperse_5-3-2mm",
 )
 REDUCED_I = {"start": 3e-3, "stop": 0.5, "num": 6}
-REDUCED_BOX = 8.0  # [D43] cube side, one size
-REDUCED_BOX_SIZES = 7.0  # [D43] cube side, size mixtures (~1100 grains for 2-5 mm)
+REDUCED_BOX = 7.0  # [D43] cube side, one size (~380 grains)
+REDUCED_BOX_SIZES = 6.0  # [D43] cube side, size mixtures (~700 grains for 2-5 mm)
 REDUCED_PROTOCOL = {"compaction_time": 30.0, "ramp_strain": 0.2, "steady_window_strain": 1.0,
                     "steady_rel_tol": 0.05, "max_transient_strain": 3.0}
 # A fixed window: sampling to a target error measures every snapshot while running, and on
 # 60 snapshots of 567 grains its blocking test rarely converges, so every run ran to the cap.
-REDUCED_SAMPLING = {"interval_strain": 0.05, "window_strain": 1.5}
+REDUCED_SAMPLING = {"interval_strain": 0.05, "window_strain": 1.0}
 
 
 def profile_includes(profile: str, stem: str) -> bool:
