@@ -41,7 +41,9 @@ def test_example_is_valid_and_resolves_defaults():
         ({"checkpoint": {"every": 3}}, "checkpoint.every"),
         # the unsafe combinations name their reason, not only the bound
         ({"engine": {"dt_factor": 9.0}}, "above t_c / 10"),
-        ({"cell": {"initial_solid_fraction": 0.75}}, "densest sphere packing"),
+        ({"cell": {"initial_solid_fraction": 0.4}}, "random sequential insertion jams"),
+        # what the config accepts, the cell builder builds (no later refusal by setup)
+        ({"cell": {"length_x": 3.5}}, "cell.length_x"),
         ({"cell": {"bed_height": 3.9}}, "at least 4 D43"),
     ],
 )

@@ -16,6 +16,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from granmix.config.errors import format_validation_error
 from granmix.config.mixture import ConfigFileError, MixtureConfig, read_toml
 from granmix.protocol.capabilities import refusal
+from granmix.setup.cells import MIN_CELL_SIZE_D43
+from granmix.setup.packing import MAX_INSERTION_SOLID_FRACTION
 
 
 class _Section(BaseModel):
@@ -26,9 +28,9 @@ class CellConfig(_Section):
     """Geometry (docs/cells.md)."""
 
     kind: Literal["plane_shear", "lees_edwards"] = "plane_shear"
-    length_x: float = Field(10.0, ge=3.0, le=1000.0, description="Lx [D43]")
-    length_z: float = Field(10.0, ge=3.0, le=1000.0, description="Lz [D43]")
-    bed_height: float = Field(20.0, ge=4.0, le=5000.0,
+    length_x: float = Field(10.0, ge=MIN_CELL_SIZE_D43, le=1000.0, description="Lx [D43]")
+    length_z: float = Field(10.0, ge=MIN_CELL_SIZE_D43, le=1000.0, description="Lz [D43]")
+    bed_height: float = Field(20.0, ge=MIN_CELL_SIZE_D43, le=5000.0,
                               description="distance between the plates' grain layers [D43]; "
                                           "at least 4 D43 (thinner, no bulk between the "
                                           "wall layers)")
@@ -51,9 +53,9 @@ class CellConfig(_Section):
         0.25, gt=0.0, le=1000.0,
         description="averaging time of the running-mean plate velocity [t_p]")
     initial_solid_fraction: float = Field(
-        0.30, gt=0.0, le=0.74,
-        description="of the loose random packing [-]; at most 0.74, the densest sphere "
-                    "packing (pi / sqrt(18)): no random placement reaches more")
+        0.30, gt=0.0, le=MAX_INSERTION_SOLID_FRACTION,
+        description="of the loose random packing [-]; random sequential insertion jams "
+                    "near 0.35 (docs/cells.md): denser states come from the compaction")
 
     @model_validator(mode="after")
     def _lees_edwards_has_no_gravity(self):
