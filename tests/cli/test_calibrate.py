@@ -89,6 +89,13 @@ def test_wrong_version_and_malformed_files_are_refused_naming_the_field(campaign
     assert "not TOML" in _refused(capsys, path)
 
 
+def test_volume_weighting_is_refused_with_a_number_weighted_calibration(campaign, capsys):
+    path = campaign[0] / "coefficients.toml"
+    line = _refused(capsys, path, "d=5mm,frac=0.5", "--phase", "d=2mm,frac=0.5",
+                    "--psd-weighting", "volume")
+    assert "--psd-weighting" in line and "number" in line
+
+
 def test_a_law_the_calibration_lacks_is_refused_not_filled_from_the_paper(tmp_path, capsys):
     design = tuple(d for d in PAPER_DESIGN if d[0] in ("d 5 mm", "d 2 mm", "rho 500"))
     synthetic_campaign(2, design=design).to_parquet(tmp_path / "campaign.parquet")

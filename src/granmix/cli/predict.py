@@ -112,6 +112,12 @@ def predict(
         mix = (Mixture.normalised(phases, fractions) if normalise
                else Mixture(tuple(phases), tuple(fractions)))
     laws = _calibrated_laws(coefficients)
+    if laws is not None and psd_weighting != "number":
+        # A calibration's size corrections were fitted with number-weighted delta and S
+        # (its file says psd_weighting = "number"): other moments would misuse them.
+        raise InputError("--psd-weighting", psd_weighting,
+                         "number with --coefficients (the weighting the calibration was fitted "
+                         "with)")
     result = model_predict(mix, parse_numbers("--I", I), phase_law=phase_law,
                            psd_weighting=psd_weighting, laws=laws)
     for note in result.warnings:
