@@ -54,8 +54,23 @@ def summary_table(fit: dict) -> Table:
             shown = f"{value:.4f}"
         else:
             shown = f"{value:.4f}  [{ci[0]:.4f}, {ci[1]:.4f}]"
+        if entry.get("determined") is False:  # the data do not fix it (docs/fits.md)
+            shown += "  not determined"
         table.add_row(name, shown, f"{paper[name]:.4f}")
     return table
+
+
+def measured_table(results) -> Table:
+    """The sweep's bulk measures, one row per run, with the run's warnings (not steady, I off
+    its target, pressure error) in the last column."""
+    cols = ["I", "I_stderr", "mu", "mu_stderr", "phi", "phi_stderr", "Theta"]
+    data = Table(*cols, "warnings", title="measured (coarse grained, bulk, mean +- standard "
+                                          "error)")
+    for _, row in results.iterrows():
+        flags = row.get("warnings") if isinstance(row.get("warnings"), str) else ""
+        data.add_row(*[f"{row[c]:.4g}" if row[c] is not None else "n/a" for c in cols],
+                     flags or "-")
+    return data
 
 
 def run_demo(out, *, workers: int | None = None, console: Console | None = None) -> dict:
@@ -74,11 +89,7 @@ def run_demo(out, *, workers: int | None = None, console: Console | None = None)
     fit = fit_rheology(table)
     atomic_write_json(out / "fit.json", fit)
     paths = write_figures(table, {"demo mono 5 mm": fit}, out / "figures", formats=("png",))
-    cols = ["I", "I_stderr", "mu", "mu_stderr", "phi", "phi_stderr", "Theta"]
-    data = Table(*cols, title="measured (coarse grained, bulk, mean +- standard error)")
-    for _, row in table.iterrows():
-        data.add_row(*[f"{row[c]:.4g}" if row[c] is not None else "n/a" for c in cols])
-    console.print(data)
+    console.print(measured_table(table))
     console.print(summary_table(fit))
     console.print(f"wrote {out / 'fit.json'}, {out / 'results.csv'} and "
                   f"{len(paths)} figures in {out / 'figures'} "
