@@ -21,8 +21,14 @@ def test_every_set_of_the_paper_is_shipped():
         assert sum(name.startswith(prefix) for name in names) == n, prefix
 
 
-@pytest.mark.parametrize("path", PAPER + sorted((ROOT / "validation").glob("*.toml")),
-                         ids=lambda p: p.stem)
+def _shipped_sweeps() -> list[Path]:
+    """Every sweep config under campaigns/ (the paper's, the validation's, the investigation's,
+    ...), results folders aside."""
+    paths = [p for p in ROOT.rglob("*.toml") if "results" not in p.relative_to(ROOT).parts]
+    return sorted(p for p in paths if "[sweep]" in p.read_text())
+
+
+@pytest.mark.parametrize("path", _shipped_sweeps(), ids=lambda p: str(p.relative_to(ROOT)))
 def test_campaign_config_is_a_valid_sweep(path):
     sweep = load_sweep_config(path)
     jobs = sweep.run_configs()
