@@ -36,7 +36,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import chi2
+
+# scipy.special, not scipy.stats: the protocol (imported in every LAMMPS rank) reaches this
+# module, and scipy.stats costs seconds to import; chdtri(dof, 1 - q) is chi2.ppf(q, dof).
+from scipy.special import chdtri
 
 from granmix.core.errors import InputError
 
@@ -125,7 +128,7 @@ def block_average(series) -> BlockAverage:
         terms = counts * np.where(variances > 0, (bias + gammas) / variances, 0.0) ** 2
     m_stat = np.cumsum(terms[::-1])[::-1]
     dof = len(counts) - np.arange(len(counts))
-    passed = (m_stat < chi2.ppf(CHI2_QUANTILE, dof)) & (counts >= MIN_TESTED_BLOCKS)
+    passed = (m_stat < chdtri(dof, 1.0 - CHI2_QUANTILE)) & (counts >= MIN_TESTED_BLOCKS)
     if passed.any():
         level = int(np.argmax(passed))
         converged = True
