@@ -53,7 +53,9 @@ def _cell(text: str) -> str:
 
 
 def verdict_tables(rows: list[Verdict]) -> list[str]:
-    """Markdown: one table per section, in the order of ``rows``."""
+    """Markdown: one table per section, sections in the order they first appear in ``rows``."""
+    order = list(dict.fromkeys(r.section for r in rows))
+    rows = sorted(rows, key=lambda r: order.index(r.section))  # stable: rows keep their order
     out: list[str] = []
     section = None
     for r in rows:

@@ -191,38 +191,46 @@ def phic_verdicts(table) -> list[Verdict]:
 
 def own_points_verdicts(table, laws: Laws) -> list[Verdict]:
     """The calibrated laws against granmix's own DEM points with mu < 0.75, per family: the
-    target |mu_law / mu - 1| <= 5 % and |phi_law - phi| <= 0.005 at every point."""
+    target |mu_law / mu - 1| <= 5 % and |phi_law - phi| <= 0.005 at every point. Beside it, the
+    share of points within two of their own standard errors: misses the points' noise explains
+    are not a fault of the laws."""
     mixtures, families = _mixtures(table), {s.label: s.family for s in classify(table)}
-    by_family: dict[str, list[tuple[float, float]]] = {}
+    by_family: dict[str, list[tuple[float, float, float, float]]] = {}
     for label, mixture in mixtures.items():
         try:
             params = mixture_params(mixture, laws=laws)
         except InputError:  # the calibration lacks a law this mixture needs
-            by_family.setdefault(families[label], []).append((math.nan, math.nan))
+            by_family.setdefault(families[label], []).append((math.nan,) * 4)
             continue
         part = table[(table["sweep"] == label) & (table["mu"] < PAPER_MU_LIMIT)]
-        I = part["I"].to_numpy()
-        e_mu = np.abs(params.mu(I) / part["mu"].to_numpy() - 1.0)
-        e_phi = np.abs(params.phi(I) - part["phi"].to_numpy())
-        by_family.setdefault(families[label], []).extend(zip(e_mu, e_phi, strict=True))
+        I, mu, phi = (part[c].to_numpy() for c in ("I", "mu", "phi"))
+        mu_law, phi_law = params.mu(I), params.phi(I)
+        z_mu = np.abs(mu_law - mu) / _stderr(part, "mu")
+        z_phi = np.abs(phi_law - phi) / _stderr(part, "phi")
+        by_family.setdefault(families[label], []).extend(
+            zip(np.abs(mu_law / mu - 1.0), np.abs(phi_law - phi), z_mu, z_phi, strict=True))
     rows = []
+    section = "Calibrated laws on granmix's own points (target)"
     for family, errors in by_family.items():
         e = np.array(errors, dtype=float)
-        ok = np.isfinite(e).all(axis=1)
-        if not ok.any():
-            rows.append(Verdict("Calibrated laws on granmix's own points (target)", family,
-                                "-", "-", "not determined (a law is missing)"))
+        e = e[np.isfinite(e[:, :2]).all(axis=1)]
+        if not len(e):
+            rows.append(Verdict(section, family, "-", "-", "not determined (a law is missing)"))
             continue
-        e = e[ok]
         met = bool((e[:, 0] <= OWN_MU_TOLERANCE).all() and (e[:, 1] <= OWN_PHI_TOLERANCE).all())
         rows.append(Verdict(
-            "Calibrated laws on granmix's own points (target)",
-            f"{family}: {len(e)} points with mu < {PAPER_MU_LIMIT:g}",
+            section, f"{family}: {len(e)} points with mu < {PAPER_MU_LIMIT:g}",
             f"within {OWN_MU_TOLERANCE:.0%} in mu, {OWN_PHI_TOLERANCE:g} in phi",
-            f"max |mu err| {e[:, 0].max():.1%} (within 5 %: {np.mean(e[:, 0] <= 0.05):.0%}); "
-            f"max |phi err| {e[:, 1].max():.4f}",
+            f"mu: max |err| {e[:, 0].max():.1%}, within 5 %: {np.mean(e[:, 0] <= 0.05):.0%}, "
+            f"within 2 stderr: {np.mean(e[:, 2] <= 2):.0%}; phi: max |err| "
+            f"{e[:, 1].max():.4f}, within 2 stderr: {np.mean(e[:, 3] <= 2):.0%}",
             "met" if met else "missed"))
     return rows
+
+
+def _stderr(part, name: str) -> np.ndarray:
+    col = f"{name}_stderr"
+    return part[col].to_numpy() if col in part else np.full(len(part), np.nan)
 
 
 def paper_over_granmix(table) -> list[dict]:
