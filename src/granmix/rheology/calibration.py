@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from granmix.core.errors import InputError
+from granmix.rheology.calibration_friction import friction_law, friction_mixing
 from granmix.rheology.calibration_laws import (
     MU_FORMS,
     PHI_FORMS,
@@ -34,8 +35,6 @@ from granmix.rheology.calibration_laws import (
     close_to,
     columns,
     density_collapse,
-    friction_law,
-    friction_mixing,
     monodisperse_law,
     points,
     size_corrections,
