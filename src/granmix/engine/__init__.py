@@ -45,7 +45,9 @@ Design notes
   threading layer is selected here (about 4 us per parallel region against about 200 us for
   TBB, docs/design.md#the-engine).
 - Integrators: symplectic Euler (MFIX default) and velocity Verlet; many steps per compiled call
-  (``loop.advance``), so Python runs only between rebuilds and callbacks. With forces
+  (``loop.advance``), so Python runs only between rebuilds and callbacks. The kernels take
+  their arrays in named-tuple bundles (``bundles.py``: grains, pair list, law tables, walls,
+  groups, chunks), which ``Simulation.bundles()`` builds before each call. With forces
   evaluated at the latest velocities the two produce the same positions (leapfrog
   equivalence); velocity Verlet reports velocities at the same instant as positions, which is
   what energy bookkeeping needs.
@@ -98,17 +100,19 @@ def threading_layer() -> str:
     except ValueError:  # no parallel region has run in this process yet
         import numpy as np
 
-        from granmix.engine.boundary import BP_SIZE
+        from granmix.engine.boundary import BP_L, BP_SIZE
+        from granmix.engine.bundles import Chunks, Grains
         from granmix.engine.integrate import integrate
 
         box = np.zeros(BP_SIZE)
-        box[3:6] = 1.0
-        one3 = np.zeros((1, 3))
-        integrate(np.array([0, 1]), np.zeros(2, np.int64), np.zeros(0, np.int64), True, 0.0,
-                  False, 0.0, one3, one3.copy(), one3.copy(),
-                  one3.copy(), one3.copy(), np.zeros((1, 1, 3)), np.zeros((1, 1, 3)),
-                  np.ones(1), np.ones(1), np.ones(1), np.zeros(3), box, one3.copy(),
-                  np.zeros((1, 3)))
+        box[BP_L:BP_L + 3] = 1.0
+        one = np.ones(1)
+        grains = Grains(*(np.zeros((1, 3)) for _ in range(5)), one, one, one, one,
+                        np.zeros(1, bool), np.zeros(1, np.int32), np.zeros((1, 4)))
+        chunks = Chunks(np.array([0, 1]), np.zeros(2, np.int64), np.zeros(0, np.int64),
+                        np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.zeros((1, 4)),
+                        np.zeros((1, 3)), np.zeros((1, 0, 3)))
+        integrate(True, 0.0, False, 0.0, np.zeros(3), box, grains, chunks)
         return _numba.threading_layer()
 
 

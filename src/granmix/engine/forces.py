@@ -23,6 +23,7 @@ from granmix.engine.boundary import (
     PW_VZ,
     PW_Y,
 )
+from granmix.engine.bundles import PARTNER_WALL
 from granmix.engine.contact.pair import contact_force
 from granmix.engine.images import IMAGE_MASK, TOUCHED
 
@@ -35,28 +36,34 @@ GUARD_RATIO, GUARD_I, GUARD_J, GUARD_VIRIAL_YY = 0, 1, 2, 3
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def pair_forces(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, inv_mass, phase, law_i,
-                law_f, friction, damp, e_star, g_star, dt, fbuf, tbuf, guard):
-    """Add every grain-pair contact force and torque into the chunk buffers; update ``xi``.
+def pair_forces(dt, grains, pairs, law, chunks):
+    """Add every grain-pair contact force [N] and torque [N m] into the chunk buffers; update
+    the springs ``pairs.xi`` [m] (``dt`` [s]; bundles of :mod:`granmix.engine.bundles`).
 
     Pair ``k`` of the list sees the image of ``j`` fixed at the last build
     (:mod:`granmix.engine.images`): ``x_j - x_i + shift[image[k]]``, no
     minimum-image arithmetic per pair. Bit ``TOUCHED`` of ``image[k]`` marks a pair that may hold
     a spring, so a pair that stays apart costs no read of ``xi``.
     ``guard[t]`` receives the chunk's largest overlap / smaller diameter, its pair and the
-    virial sum of ``f_y dy`` (force on i, branch x_j - x_i).
+    virial sum of ``f_y dy`` [N m] (force on i, branch x_j - x_i).
     """
-    n_chunks = chunks.shape[0] - 1
+    x, v, w, radius, inv_mass, phase = (grains.x, grains.v, grains.w, grains.radius,
+                                        grains.inv_mass, grains.phase)
+    offsets, nbr, image, xi, shift = pairs.offsets, pairs.nbr, pairs.image, pairs.xi, pairs.shift
+    law_i, law_f, friction, damp, e_star, g_star = (law.codes, law.params, law.friction, law.damp,
+                                                    law.e_star, law.g_star)
+    bounds, fbuf, tbuf, guard = chunks.bounds, chunks.fbuf, chunks.tbuf, chunks.guard
+    n_chunks = bounds.shape[0] - 1
     for t in prange(n_chunks):
         worst = 0.0
         worst_i = -1
         worst_j = -1
         virial = 0.0
-        for i in range(chunks[t], chunks[t + 1]):  # spilled rows were emptied by the integrator
+        for i in range(bounds[t], bounds[t + 1]):  # spilled rows were emptied by the integrator
             for a in range(3):
                 fbuf[t, i, a] = 0.0
                 tbuf[t, i, a] = 0.0
-        for i in range(chunks[t], chunks[t + 1]):
+        for i in range(bounds[t], bounds[t + 1]):
             xi_x, xi_y, xi_z = x[i, 0], x[i, 1], x[i, 2]
             ri = radius[i]
             fix = fiy = fiz = 0.0
@@ -127,16 +134,23 @@ def pair_forces(chunks, offsets, nbr, image, shift, xi, x, v, w, radius, inv_mas
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def wall_forces(chunks, walls, xi_wall, x, v, w, radius, mass, frozen, phase, law_i, law_f,
-                e_star_wall, g_star_wall, dt, fbuf, tbuf, wall_chunk, guard):
+def wall_forces(dt, grains, law, walls, chunks):
     """Contacts of free grains with planar walls ``y = const`` (rigid, flat, frictional).
 
     Overlap ``delta = R - side (y - y_w)``; the contact point is on the plane
     (``a_i = R - delta``, the radical-plane limit of an infinite sphere); ``m* = m_i``,
-    ``R* = R_i``. ``wall_chunk[t, w]`` receives the force the chunk's grains exert on wall w.
+    ``R* = R_i``. ``chunks.wall_chunk[t, w]`` receives the force the chunk's grains exert on
+    wall w [N]; the wall springs ``walls.xi`` [m] are updated.
     """
-    n_chunks = chunks.shape[0] - 1
-    n_walls = walls.shape[0]
+    x, v, w, radius, mass, frozen = (grains.x, grains.v, grains.w, grains.radius, grains.mass,
+                                     grains.frozen)
+    law_i, law_f, e_star_wall, g_star_wall = (law.codes, law.params, law.e_star_wall,
+                                              law.g_star_wall)
+    table, xi_wall = walls.table, walls.xi
+    bounds, fbuf, tbuf, wall_chunk, guard = (chunks.bounds, chunks.fbuf, chunks.tbuf,
+                                             chunks.wall_chunk, chunks.guard)
+    n_chunks = bounds.shape[0] - 1
+    n_walls = table.shape[0]
     for t in prange(n_chunks):
         worst = guard[t, GUARD_RATIO]
         wi = -1
@@ -144,12 +158,12 @@ def wall_forces(chunks, walls, xi_wall, x, v, w, radius, mass, frozen, phase, la
             wall_chunk[t, m, 0] = 0.0
             wall_chunk[t, m, 1] = 0.0
             wall_chunk[t, m, 2] = 0.0
-        for i in range(chunks[t], chunks[t + 1]):
+        for i in range(bounds[t], bounds[t + 1]):
             if frozen[i]:
                 continue
             for m in range(n_walls):
-                side = walls[m, PW_SIDE]
-                gap = side * (x[i, 1] - walls[m, PW_Y])
+                side = table[m, PW_SIDE]
+                gap = side * (x[i, 1] - table[m, PW_Y])
                 delta = radius[i] - gap
                 if delta <= 0.0:
                     xi_wall[i, m, 0] = 0.0
@@ -161,11 +175,11 @@ def wall_forces(chunks, walls, xi_wall, x, v, w, radius, mass, frozen, phase, la
                     worst, wi = ratio, i
                 (fx, fy, fz, ti0, ti1, ti2, _, _, _, s0, s1, s2) = contact_force(
                     law_i, law_f, delta, 0.0, -side, 0.0, gap, 0.0,
-                    v[i, 0] - walls[m, PW_VX], v[i, 1] - walls[m, PW_VY],
-                    v[i, 2] - walls[m, PW_VZ],
+                    v[i, 0] - table[m, PW_VX], v[i, 1] - table[m, PW_VY],
+                    v[i, 2] - table[m, PW_VZ],
                     w[i, 0], w[i, 1], w[i, 2], 0.0, 0.0, 0.0,
-                    mass[i], radius[i], e_star_wall, g_star_wall, walls[m, PW_MU],
-                    walls[m, PW_DAMP], xi_wall[i, m, 0], xi_wall[i, m, 1], xi_wall[i, m, 2], dt)
+                    mass[i], radius[i], e_star_wall, g_star_wall, table[m, PW_MU],
+                    table[m, PW_DAMP], xi_wall[i, m, 0], xi_wall[i, m, 1], xi_wall[i, m, 2], dt)
                 xi_wall[i, m, 0] = s0
                 xi_wall[i, m, 1] = s1
                 xi_wall[i, m, 2] = s2
@@ -181,4 +195,4 @@ def wall_forces(chunks, walls, xi_wall, x, v, w, radius, mass, frozen, phase, la
         if wi >= 0:
             guard[t, GUARD_RATIO] = worst
             guard[t, GUARD_I] = wi
-            guard[t, GUARD_J] = -1  # -1: the partner is a planar wall
+            guard[t, GUARD_J] = PARTNER_WALL

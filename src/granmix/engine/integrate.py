@@ -32,16 +32,22 @@ REPORT_MAX_DISP2, REPORT_NAN, REPORT_KINETIC_YY = 0, 1, 2
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def integrate(chunks, spill_start, spill, do_reduce, kick, do_drift, dt, x, v, w, f, torque,
-              fbuf, tbuf, mass, inv_mass, inv_inertia, gravity, box, x0, report):
+def integrate(do_reduce, kick, do_drift, dt, gravity, box, grains, chunks):
     """One integration stage over the rows of each chunk (see module docstring).
 
-    ``report[t]`` receives the chunk's largest squared displacement since the last build
-    relative to the reference flow (:mod:`granmix.engine.skin`), a
-    non-finite flag (NaN or inf in a drifted position, hence in x or v) and, with the box
-    servo on, the kinetic sum m v_y^2.
+    ``do_reduce``: gather the chunk buffers into ``grains.f`` [N] and ``grains.torque`` [N m];
+    ``kick``: the fraction of ``dt`` [s] the velocities advance by (0: none), under the forces
+    and ``gravity`` [m/s^2]; ``do_drift``: ``x += dt v``. ``chunks.report[t]`` receives the
+    chunk's largest squared displacement since the last build relative to the reference flow
+    [m^2] (:mod:`granmix.engine.skin`), a non-finite flag (NaN or inf in a drifted position,
+    hence in x or v) and, with the box servo on, the kinetic sum m v_y^2 [J].
     """
-    n_chunks = chunks.shape[0] - 1
+    x, v, w, f, torque, mass, inv_mass, inv_inertia, x0 = (
+        grains.x, grains.v, grains.w, grains.f, grains.torque, grains.mass, grains.inv_mass,
+        grains.inv_inertia, grains.x0)
+    bounds, spill_start, spill, fbuf, tbuf, report = (
+        chunks.bounds, chunks.spill_start, chunks.spill, chunks.fbuf, chunks.tbuf, chunks.report)
+    n_chunks = bounds.shape[0] - 1
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     want_kinetic = box[BP_SERVO_ON] != 0.0
     tau = box[BP_REF_TIME]
@@ -50,7 +56,7 @@ def integrate(chunks, spill_start, spill, do_reduce, kick, do_drift, dt, x, v, w
         max_d2 = 0.0
         sum_d2 = 0.0  # non-finite iff some drifted position is (one add instead of six tests)
         kin = 0.0
-        lo, hi = chunks[t], chunks[t + 1]
+        lo, hi = bounds[t], bounds[t + 1]
         if do_reduce:
             for b in range(n_chunks):
                 if b == t:

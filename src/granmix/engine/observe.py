@@ -28,13 +28,18 @@ def _image(x, i, j, box):
 
 
 @njit(cache=True)
-def contact_list(offsets, nbr, xi, x, v, w, radius, inv_mass, frozen, phase, law_i, law_f,
-                 friction, damp, e_star, g_star, box, dt):
+def contact_list(dt, box, grains, pairs, law):
     """Every touching pair: (i, j, force on i [N], branch x_j - x_i [m], contact point [m]).
 
-    The force is the one the next step would apply at this state (positions, velocities and
-    stored springs); springs are not modified.
+    The force is the one the next step (of ``dt`` [s]) would apply at this state (positions,
+    velocities and stored springs); springs are not modified. Images are found by minimum
+    image in the box (``BP_*`` vector), not from the list's stored codes.
     """
+    x, v, w, radius, inv_mass, phase = (grains.x, grains.v, grains.w, grains.radius,
+                                        grains.inv_mass, grains.phase)
+    offsets, nbr, xi = pairs.offsets, pairs.nbr, pairs.xi
+    law_i, law_f, friction, damp, e_star, g_star = (law.codes, law.params, law.friction, law.damp,
+                                                    law.e_star, law.g_star)
     n = x.shape[0]
     count = 0
     for i in range(n):
@@ -81,8 +86,10 @@ def contact_list(offsets, nbr, xi, x, v, w, radius, inv_mass, frozen, phase, law
 
 
 @njit(cache=True)
-def count_contacts(offsets, nbr, x, radius, frozen, box):
+def count_contacts(box, grains, pairs):
     """Contacts per free particle: (2 n_free-free + n_free-frozen) / N_free."""
+    x, radius, frozen = grains.x, grains.radius, grains.frozen
+    offsets, nbr = pairs.offsets, pairs.nbr
     n = x.shape[0]
     ends = 0
     n_free = 0

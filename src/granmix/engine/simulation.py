@@ -29,20 +29,22 @@ from granmix.engine.boundary import (
     PW_Y,
     Boundary,
 )
+from granmix.engine.bundles import (
+    INTEGRATOR_EULER,
+    INTEGRATOR_VERLET,
+    PARTNER_WALL,
+    STATUS_NAN,
+    STATUS_OVERLAP,
+    STATUS_REBUILD,
+    Bundles,
+    kernel_bundles,
+)
 from granmix.engine.contact.law import CompiledLaw, ContactLaw, compile_contact_law
 from granmix.engine.contact.models import NORMAL_HOOKE
 from granmix.engine.forces import GUARD_I, GUARD_J, GUARD_RATIO
 from granmix.engine.images import new_shift_table
 from granmix.engine.integrate import integrate
-from granmix.engine.loop import (
-    INTEGRATOR_EULER,
-    INTEGRATOR_VERLET,
-    STATUS_NAN,
-    STATUS_OVERLAP,
-    STATUS_REBUILD,
-    advance,
-    forces_now,
-)
+from granmix.engine.loop import advance, forces_now
 from granmix.engine.neighbours import (
     assign_cells,
     balanced_chunks,
@@ -56,7 +58,7 @@ from granmix.engine.observe import contact_list, count_contacts
 from granmix.engine.restart import export_arrays, restore_arrays
 from granmix.engine.rigid import RigidGroupMixin, group_tables
 from granmix.engine.skin import reference_flow, set_reference
-from granmix.engine.state import BoxServo, RigidGroup, State
+from granmix.engine.state import GROUP_NONE, BoxServo, RigidGroup, State
 from granmix.engine.timestep import DT_FACTOR, check_time_step, contact_duration
 
 PARTICLES_PER_THREAD = 2000
@@ -285,7 +287,7 @@ class Simulation(RigidGroupMixin):
         self.spill_start, self.spill = spill_rows(self.chunks, self.offsets, self.nbr)
         self.fbuf[:] = 0.0
         self.tbuf[:] = 0.0
-        members = np.nonzero(self.group >= 0)[0]
+        members = np.nonzero(self.group != GROUP_NONE)[0]
         self.members = members[np.argsort(self.group[members], kind="stable")]
         counts = np.bincount(self.group[self.members], minlength=len(self.groups))
         self.group_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
@@ -301,21 +303,16 @@ class Simulation(RigidGroupMixin):
         self.image = np.zeros(capacity, np.uint8)
         self.xi = np.zeros((capacity, 3))
 
-    def _kernel_args(self):
-        law = self.law
-        return (self.offsets, self.nbr, self.image, self.shift, self.xi, self.x, self.v, self.w,
-                self.radius, self.mass, self.inv_mass, self.frozen, self.phase, law.law_i,
-                law.law_f, law.friction, law.damp, law.e_star, law.g_star, law.e_star_wall,
-                law.g_star_wall, self.boundary.params, self.dt, self.fbuf, self.tbuf,
-                self.guard, self.walls, self.xi_wall, self.wall_chunk)
+    def bundles(self) -> Bundles:
+        """The kernels' arguments over the current arrays (:mod:`granmix.engine.bundles`);
+        valid until the next neighbour rebuild, which replaces the arrays."""
+        return kernel_bundles(self, _INTEGRATORS[self.integrator])
 
     def _prime_forces(self):
         """Forces at the current state without moving (velocity Verlet needs them first)."""
-        forces_now(self.chunks, *self._kernel_args())
-        integrate(self.chunks, self.spill_start, self.spill, True, 0.0, False, self.dt, self.x,
-                  self.v, self.w, self.f, self.torque, self.fbuf, self.tbuf, self.mass,
-                  self.inv_mass, self.inv_inertia, self.gravity, self.boundary.params, self.x0,
-                  self.report)
+        b = self.bundles()
+        forces_now(b.settings.dt, b.box, b.grains, b.pairs, b.law, b.walls, b.chunks)
+        integrate(True, 0.0, False, b.settings.dt, b.settings.gravity, b.box, b.grains, b.chunks)
 
     # ----------------------------------------------------------------- running
     def run(self, n_steps: int, callback: Callable[[Simulation], None] | None = None,
@@ -343,19 +340,9 @@ class Simulation(RigidGroupMixin):
 
     def _advance(self, n_steps: int):
         left = n_steps
-        law = self.law
         while left > 0:
             t0 = _time.perf_counter()
-            steps, status = advance(
-                left, _INTEGRATORS[self.integrator], self.dt, self.chunks, self.spill_start,
-                self.spill, self.offsets, self.nbr, self.image, self.shift, self.xi, self.x,
-                self.v, self.w, self.f, self.torque, self.fbuf, self.tbuf, self.radius, self.mass,
-                self.inv_mass, self.inv_inertia, self.frozen, self.phase, law.law_i, law.law_f,
-                law.friction, law.damp, law.e_star, law.g_star, law.e_star_wall,
-                law.g_star_wall, self.boundary.params, self.gravity, self.walls, self.xi_wall,
-                self.wall_chunk, self.wall_force_table, self.groups_table, self.members,
-                self.group_start, self.group_acc, self.x0, self.skin, self.cutoff,
-                self.max_overlap_fraction, self.guard, self.report)
+            steps, status = advance(left, *self.bundles())
             self.timings["advance_s"] += _time.perf_counter() - t0
             self.timings["steps"] += steps
             self.step_count += steps
@@ -377,7 +364,7 @@ class Simulation(RigidGroupMixin):
         t = int(np.argmax(self.guard[:, GUARD_RATIO]))
         ratio = self.guard[t, GUARD_RATIO]
         i, j = int(self.guard[t, GUARD_I]), int(self.guard[t, GUARD_J])
-        who = (f"particles {self.id[i]} and {self.id[j]}" if j >= 0 else
+        who = (f"particles {self.id[i]} and {self.id[j]}" if j != PARTNER_WALL else
                f"particle {self.id[i]} and a planar wall")
         raise InstabilityError(
             f"step {self.step_count}: overlap of {who} reached {ratio:.4g} of the smaller "
@@ -397,16 +384,13 @@ class Simulation(RigidGroupMixin):
 
     def mean_contact_number(self) -> float:
         """Contacts per free particle Z = (2 n_free-free + n_free-frozen) / N_free."""
-        return float(count_contacts(self.offsets, self.nbr, self.x, self.radius, self.frozen,
-                                    self.boundary.params))
+        b = self.bundles()
+        return float(count_contacts(b.box, b.grains, b.pairs))
 
     def frame(self) -> Frame:
         """The current instant as a core Frame (particles in id order)."""
-        law = self.law
-        ci, cj, force, branch, point = contact_list(
-            self.offsets, self.nbr, self.xi, self.x, self.v, self.w, self.radius, self.inv_mass,
-            self.frozen, self.phase, law.law_i, law.law_f, law.friction, law.damp, law.e_star,
-            law.g_star, self.boundary.params, self.dt)
+        b = self.bundles()
+        ci, cj, force, branch, point = contact_list(self.dt, b.box, b.grains, b.pairs, b.law)
         order = np.argsort(self.id, kind="stable")
         row = np.empty(len(order), np.int64)
         row[order] = np.arange(len(order))

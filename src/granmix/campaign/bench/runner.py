@@ -62,13 +62,12 @@ def kernel_split(sim, steps: int = 500, blocks: int = 5) -> dict[str, float]:
 
         copy = type(sim).from_state(sim.export_state(), _copy_boundary(sim.boundary), sim.law,
                                     threads=sim.threads)
-        args = copy._kernel_args()
-        t_force = fastest(lambda: forces_now(copy.chunks, *args))
-        tail = (copy.fbuf, copy.tbuf, copy.mass, copy.inv_mass, copy.inv_inertia, copy.gravity,
-                copy.boundary.params, copy.x0, copy.report)
-        head = (copy.chunks, copy.spill_start, copy.spill, True, 1.0, True, copy.dt, copy.x,
-                copy.v, copy.w, copy.f, copy.torque)
-        t_int = fastest(lambda: integrate(*head, *tail))
+        b = copy.bundles()
+        dt = b.settings.dt
+        t_force = fastest(lambda: forces_now(dt, b.box, b.grains, b.pairs, b.law, b.walls,
+                                             b.chunks))
+        t_int = fastest(lambda: integrate(True, 1.0, True, dt, b.settings.gravity, b.box,
+                                          b.grains, b.chunks))
     except Exception:  # noqa: BLE001 - a diagnostic only; the benchmark goes on without it
         return {}
     return {"forces_s_per_step": t_force, "integrate_s_per_step": t_int}

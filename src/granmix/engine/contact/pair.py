@@ -17,6 +17,7 @@ from granmix.engine.contact.models import (
     LI_ROLLING,
     LI_TANGENTIAL,
     NORMAL_HOOKE,
+    ROLLING_NONE,
     TANGENTIAL_NONE,
     normal_damping,
     normal_elastic,
@@ -94,7 +95,7 @@ def contact_force(law_i, law_f, delta, nx, ny, nz, a_i, a_j, vx, vy, vz,
         tix, tiy, tiz = a_i * qx, a_i * qy, a_i * qz
         tjx, tjy, tjz = a_j * qx, a_j * qy, a_j * qz
     rolling = law_i[LI_ROLLING]
-    if rolling != 0:
+    if rolling != ROLLING_NONE:
         rx, ry, rz = rolling_torque(rolling, law_f[LF_MEW_R], f_el, wix, wiy, wiz)
         tix += rx
         tiy += ry
