@@ -38,6 +38,10 @@ def test_a_coefficient_agrees_exactly_when_the_paper_lies_in_the_interval():
     inside = _coefficient(doc, "monodisperse", "mu1", 0.409, "s", "r")
     outside = _coefficient(doc, "monodisperse", "mu1", 0.42, "s", "r")
     assert inside.verdict == "agrees"
+    doc["monodisperse"]["coefficients"]["mu1"]["ci95"] = [-0.01, 0.81]
+    assert _coefficient(doc, "monodisperse", "mu1", 0.409, "s", "r").verdict == (
+        "agrees (the interval also holds 0)")
+    doc["monodisperse"]["coefficients"]["mu1"]["ci95"] = [0.39, 0.41]
     assert outside.verdict == "differs (z = -4.0)"  # (0.40 - 0.42) / 0.005
     doc["monodisperse"]["coefficients"]["mu1"]["ci95"] = [math.nan, math.nan]
     assert _coefficient(doc, "monodisperse", "mu1", 0.40, "s", "r").verdict.startswith(
@@ -53,7 +57,7 @@ def test_a_campaign_drawn_from_the_paper_reproduces_it(drawn):
     laws_rows = [r for r in rows if r.section.startswith(("Friction law", "Size corrections"))]
     assert len(laws_rows) == 12 + 18
     # 95 % intervals: about 1.5 of 30 expected outside (the calibration's coverage test).
-    assert sum(r.verdict == "agrees" for r in laws_rows) >= 26
+    assert sum(r.verdict.startswith("agrees") for r in laws_rows) >= 26
     tests = [r for r in rows if r.section.startswith(("Density collapse", "Friction mixtures"))]
     assert len(tests) == 4 and sum(r.verdict == "holds" for r in tests) >= 3
     targets = [r for r in rows if "(target)" in r.section]

@@ -36,7 +36,8 @@ FIGURE_CAPTIONS = {
 
 RULES = f"""How each verdict is decided (`granmix.rheology.fidelity`):
 
-- a coefficient: **agrees** when the paper's value lies inside granmix's 95 % interval, else
+- a coefficient: **agrees** when the paper's value lies inside granmix's 95 % interval (noted
+  when the interval also holds 0: the data do not show the effect), else
   **differs** with z = (granmix - paper) / stderr(granmix); **not determined** when the fit
   gives no interval (a parameter on a bound) or the campaign lacks the sweeps of that law;
 - a chi-squared test of the calibration (docs/calibration.md, "Details that matter"):

@@ -6,8 +6,9 @@ Inputs are a campaign table (``granmix campaign``'s ``campaign.parquet``, docs/c
 relate, by a rule stated here and printed in the report:
 
 - a coefficient (eqs. 10-21, Table 1, eqs. 34-35): ``agrees`` when the paper's value lies inside
-  granmix's 95 % interval; else ``differs`` with z = (granmix - paper) / stderr(granmix);
-  ``not determined`` when the fit gives no interval or the law is missing;
+  granmix's 95 % interval (noted when that interval also holds 0: no effect shown); else
+  ``differs`` with z = (granmix - paper) / stderr(granmix); ``not determined`` when the fit
+  gives no interval or the law is missing;
 - a chi-squared test of the calibration (density collapse, friction mixing, Fig. 2's diameter
   independence): ``holds`` when p >= 0.05, else ``rejected``, with the mean residual (how much
   the data miss by, which p does not say);
@@ -71,7 +72,9 @@ def _coefficient(doc: dict, law: str, name: str, paper: float, section: str,
     if not (math.isfinite(lo) and math.isfinite(hi)):
         return Verdict(section, result, _fmt(paper), shown, "not determined (on a bound)")
     if lo <= paper <= hi:
-        return Verdict(section, result, _fmt(paper), shown, "agrees")
+        # An interval that also holds 0 agrees with the paper without showing the effect.
+        weak = " (the interval also holds 0)" if lo < 0.0 < hi else ""
+        return Verdict(section, result, _fmt(paper), shown, "agrees" + weak)
     z = (value - paper) / err
     return Verdict(section, result, _fmt(paper), shown, f"differs (z = {z:+.1f})")
 
