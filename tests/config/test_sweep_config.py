@@ -69,3 +69,32 @@ def test_bad_sweeps_are_refused_before_running(data, needle):
     with pytest.raises(ConfigFileError) as info:
         SweepConfig.from_dict(data)
     assert needle in str(info.value)
+
+
+def test_a_chained_sweep_runs_from_the_highest_point_down_and_names_its_starts():
+    base = {"sweep": {"inertial_numbers": [0.01, 0.1, 0.03], "chain": True}, "state": {}}
+    chained = SweepConfig.from_dict(base)
+    names = [n for n, _ in chained.run_configs()]  # still in the sweep's order
+    assert [n.split("_")[0] for n in names] == ["I0.01", "I0.1", "I0.03"]
+    assert chained.chain_starts() == {names[1]: None, names[2]: names[1], names[0]: names[2]}
+    # a chained job computes something else than an independent one: its own folder
+    assert set(names).isdisjoint(_names([0.01, 0.1, 0.03]))
+    # a new first point changes every start below it, so every job down the chain
+    longer = SweepConfig.from_dict({**base, "sweep": {"inertial_numbers": [0.01, 0.1, 0.03, 0.3],
+                                                      "chain": True}})
+    assert set(n for n, _ in longer.run_configs()).isdisjoint(names)
+    assert SweepConfig.from_dict({**base, "sweep": {"inertial_numbers": [0.1]}}) \
+        .chain_starts() == {}
+
+
+@pytest.mark.parametrize("data, problem", [
+    ({"sweep": {"inertial_numbers": [0.1], "chain": True}}, "needs at least 2 state points"),
+    ({"sweep": {"inertial_numbers": [0.1, 0.2], "chain": True},
+      "engine": {"backend": "lammps", "integrator": "velocity_verlet",
+                 "contact": {"history": "projected"}}}, "for the numba engine only"),
+])
+def test_a_chain_it_cannot_run_is_refused_in_one_line_naming_the_field(data, problem):
+    with pytest.raises(ConfigFileError) as info:
+        SweepConfig.from_dict(data, "s.toml")
+    assert str(info.value).count("\n") == 0
+    assert str(info.value).startswith("s.toml: sweep.chain: ") and problem in str(info.value)

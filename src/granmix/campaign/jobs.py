@@ -6,6 +6,11 @@ A job folder holds ``config.json`` (the resolved run config), ``snapshots.h5`` a
 them are present and readable and its config hash matches. An unfinished job whose folder holds
 checkpoints of the same config continues from the newest valid one (run.json then records
 ``resumed_from_step``); anything else is rerun from scratch.
+
+A job of a chained sweep (docs/protocol.md#chained-sweeps) also keeps ``final_state.h5``, the
+state the next job of the chain starts from (part of being complete), and, when it is not the
+chain's first, starts from its neighbour's (``start_from``) unless it resumes its own
+checkpoints.
 """
 
 from __future__ import annotations
@@ -17,8 +22,8 @@ from typing import Literal
 
 from granmix.campaign.interrupt import StopRequest
 from granmix.campaign.progress import log_run_summary
+from granmix.campaign.run.checkpoint import FINAL_STATE, checkpoint_paths, read_checkpoint
 from granmix.campaign.run.checkpoint import FOLDER as CHECKPOINTS
-from granmix.campaign.run.checkpoint import checkpoint_paths
 from granmix.campaign.run.resume import comparable_config
 from granmix.rheology.quality import run_warnings
 from granmix.snapshots import open_snapshots
@@ -37,8 +42,9 @@ def _read_json(path: Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def job_status(job_dir: Path, config: dict | None = None) -> JobStatus:
-    """'complete', 'missing' (never started) or 'corrupt' (anything unfinished or unreadable)."""
+def job_status(job_dir: Path, config: dict | None = None, chained: bool = False) -> JobStatus:
+    """'complete', 'missing' (never started) or 'corrupt' (anything unfinished or unreadable;
+    for a job of a chained sweep also: no readable final state)."""
     job_dir = Path(job_dir)
     if not job_dir.exists() or not any(job_dir.iterdir()):
         return "missing"
@@ -55,6 +61,8 @@ def job_status(job_dir: Path, config: dict | None = None) -> JobStatus:
         with open_snapshots(job_dir / "snapshots.h5") as snaps:
             if len(snaps) != run.get("n_snapshots", -1):
                 return "corrupt"
+        if chained:
+            read_checkpoint(job_dir / FINAL_STATE)
     except Exception:  # any unreadable file means: rerun this job
         return "corrupt"
     return "complete"
@@ -97,7 +105,8 @@ def _checkpoint_step(job_dir: Path) -> int | None:
 
 
 def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1,
-                stop_file: str | None = None) -> dict:
+                stop_file: str | None = None, chained: bool = False,
+                start_from: str | None = None) -> dict:
     """Run one job to completion (DEM run, then coarse graining) unless already complete.
 
     Executed in worker processes (local pool or Dask): takes and returns plain data only.
@@ -105,6 +114,8 @@ def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1,
     ``stop_file`` (the sweep's :class:`~granmix.campaign.interrupt.StopRequest`), a stop asked
     for makes the run checkpoint at its next safe point and return
     ``{"job", "interrupted": signal number, "step": step saved}`` instead of a results row.
+    ``chained``: a job of a chained sweep (keeps its final state); ``start_from``: the folder
+    of the complete job it starts from (None: the chain's first, from compaction).
     """
     from granmix.campaign.run.experiment import run_experiment
     from granmix.campaign.run.signals import RunInterrupted
@@ -114,7 +125,7 @@ def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1,
 
     path = Path(job_dir)
     stop = StopRequest(stop_file) if stop_file else None
-    if job_status(path, config) == "complete":
+    if job_status(path, config, chained) == "complete":
         return results_row(path)
     if stop is not None and stop() is not None:
         return {"job": path.name, "interrupted": stop(), "step": _checkpoint_step(path)}
@@ -123,14 +134,17 @@ def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1,
         _start_afresh(path, config)
     cfg = RunConfig.model_validate(config)
     run = dict(label=label, threads=threads, quiet=True, handle_signals=False,
-               stop_request=stop)
+               stop_request=stop, keep_final_state=chained)
+    if start_from is not None:
+        run.update(start_state=Path(start_from) / FINAL_STATE,
+                   started_from=Path(start_from).name)
     try:
         try:
             run_experiment(cfg, path, resume=resume, **run)
         except InputError:
             if not resume:
                 raise
-            _start_afresh(path, config)  # no usable checkpoint after all: from step 0
+            _start_afresh(path, config)  # no usable checkpoint after all: from its start
             run_experiment(cfg, path, **run)
     except RunInterrupted as exc:
         return {"job": path.name, "interrupted": exc.signum, "step": _checkpoint_step(path)}

@@ -26,9 +26,10 @@ from pathlib import Path
 import pandas as pd
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from granmix.campaign.chain import JobQueue
 from granmix.campaign.jobs import execute_job, results_row
 from granmix.campaign.profiles import apply_profile, profile_includes
-from granmix.campaign.sweep import local_executor, plan, write_results
+from granmix.campaign.sweep import job_arguments, local_executor, plan, write_results
 from granmix.config.mixture import read_toml
 from granmix.config.sweep import SweepConfig
 from granmix.core.errors import GranmixError, InputError
@@ -54,9 +55,10 @@ def load_campaign(folder) -> list[tuple[str, SweepConfig]]:
     return out
 
 
-def run_campaign_job(job_dir: str, config: dict, label: str, profile: dict) -> dict:
+def run_campaign_job(job_dir: str, config: dict, label: str, profile: dict,
+                     chained: bool = False, start_from: str | None = None) -> dict:
     """One job of a campaign (executed in a worker): the sweep's job, then its profile echo."""
-    row = execute_job(job_dir, config, label)
+    row = execute_job(job_dir, config, label, chained=chained, start_from=start_from)
     atomic_write_json(Path(job_dir) / PROFILE_FILE, profile)
     return row
 
@@ -97,6 +99,7 @@ def run_campaign(folder, out, *, profile: str = "paper", workers: int | None = N
     _start_folder(out, folder, profile, [s for s, _, _ in sweeps])
 
     jobs, extra = [], {}  # extra: the campaign columns of each sweep's rows
+    after, chain_args = {}, {}  # chained sweeps: what each job starts from
     for stem, sweep, changes in sweeps:
         sdir = out / SWEEPS / stem
         (sdir / "runs").mkdir(parents=True, exist_ok=True)
@@ -106,8 +109,11 @@ def run_campaign(folder, out, *, profile: str = "paper", workers: int | None = N
         extra[stem] = {"sweep": label, "sweep_config": stem, "profile": profile,
                        **mixture_descriptors(mixture)}
         echo = {"profile": profile, "changes": changes}
+        for name, start in sweep.chain_starts().items():
+            after[(stem, name)] = (stem, start) if start else None
         for path, cfg, status in plan(sweep, sdir):
             jobs.append((stem, label, path, cfg, status, echo))
+            chain_args[(stem, path.name)] = job_arguments(sweep, path)
 
     rows: dict[tuple[str, str], dict] = {
         (stem, p.name): results_row(p) for stem, _, p, _, s, _ in jobs if s == "complete"}
@@ -135,8 +141,19 @@ def run_campaign(folder, out, *, profile: str = "paper", workers: int | None = N
                        f"{len(failures)} failed"
 
             attempts = {(j[0], j[2].name): 0 for j in todo}
-            pending = {pool.submit(run_campaign_job, str(j[2]), j[3], j[1], j[5]): j
-                       for j in todo}
+            job_of = {(j[0], j[2].name): j for j in todo}
+            queue = JobQueue(list(job_of), after, rows)
+            pending = {}
+
+            def submit(job):
+                return pool.submit(run_campaign_job, str(job[2]), job[3], job[1], job[5],
+                                   *chain_args[(job[0], job[2].name)])
+
+            def submit_ready():
+                for key in queue.ready():
+                    pending[submit(job_of[key])] = job_of[key]
+
+            submit_ready()
             task = progress.add_task(describe(pending), total=len(jobs), completed=len(rows))
             while pending:
                 done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
@@ -149,13 +166,17 @@ def run_campaign(folder, out, *, profile: str = "paper", workers: int | None = N
                     except Exception as exc:  # a dead worker or a failed run: retry it
                         attempts[key] += 1
                         if attempts[key] <= max_retries:
-                            pending[pool.submit(run_campaign_job, str(path), cfg, label,
-                                                echo)] = job
+                            pending[submit(job)] = job
                         else:
                             failures[f"{stem}/{path.name}"] = f"{type(exc).__name__}: {exc}"
+                            for later in queue.failed(key):
+                                failures[f"{later[0]}/{later[1]}"] = \
+                                    f"not run: it starts from {path.name}"
                         continue
                     ran.append(f"{stem}/{path.name}")
                     write_tables(stem)
+                    queue.finished(key)
+                    submit_ready()
                 progress.update(task, completed=len(rows), description=describe(pending))
     finally:
         if own:

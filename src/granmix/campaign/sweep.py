@@ -8,7 +8,8 @@ re-running a sweep skips the jobs that are complete and valid
 runs the new ones; folders of points no longer in the sweep are reported as stale and left
 alone. The results table is rewritten atomically after every finished job; ``sweep.log``
 records every job's start, end, warnings and time. SIGINT / SIGTERM stop the sweep cleanly
-(:mod:`granmix.campaign.interrupt`).
+(:mod:`granmix.campaign.interrupt`). In a chained sweep (``[sweep] chain = true``) a job starts
+only once the job it starts from is complete (:mod:`granmix.campaign.chain`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from granmix.campaign.chain import JobQueue
 from granmix.campaign.interrupt import (
     STOP_FILE,
     ParentSignals,
@@ -94,8 +96,15 @@ def plan(sweep: SweepConfig, out_dir: Path) -> list[tuple[Path, dict, str]]:
     for name, cfg in sweep.run_configs():
         path = out_dir / RUNS / name
         resolved = cfg.resolved()
-        jobs.append((path, resolved, job_status(path, resolved)))
+        jobs.append((path, resolved, job_status(path, resolved, sweep.sweep.chain)))
     return jobs
+
+
+def job_arguments(sweep: SweepConfig, path: Path) -> tuple[bool, str | None]:
+    """(chained, folder it starts from) of a job of ``sweep``: the last two arguments of
+    :func:`granmix.campaign.jobs.execute_job`."""
+    start = sweep.chain_starts().get(path.name)
+    return sweep.sweep.chain, (str(path.parent / start) if start else None)
 
 
 def stale_folders(out_dir: Path, jobs) -> list[str]:
@@ -146,7 +155,12 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
     rows = {p.name: results_row(p) for p, _, s in jobs if s == "complete"}
     todo = [(p, c) for p, c, s in jobs if s != "complete"]
     label = sweep.sweep.label
+    starts = sweep.chain_starts()
+    queue = JobQueue([p.name for p, _ in todo], starts, rows)
+    cfg_of = {p.name: (p, c) for p, c in todo}
     n_slots = (workers or os.cpu_count() or 1) if executor is None else len(todo) or 1
+    if starts:
+        n_slots = 1  # a chain runs one job at a time
     failures: dict[str, str] = {}
     interrupted: dict[str, int | None] = {}
     start = time.monotonic()
@@ -163,15 +177,23 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
         if todo:
             compile_notice(out_dir / "sweep.log", quiet=quiet)
         own = executor is None and bool(todo)
-        pool = local_executor(workers) if own else executor
+        pool = local_executor(n_slots if starts else workers) if own else executor
         try:
             attempts = {p.name: 0 for p, _ in todo}
 
             def submit(path, cfg):
                 progress.log(f"start {path.name}")
-                return pool.submit(execute_job, str(path), cfg, label, 1, str(stop.path))
+                return pool.submit(execute_job, str(path), cfg, label, 1, str(stop.path),
+                                   *job_arguments(sweep, path))
 
-            pending = {submit(p, c): (p, c, time.monotonic()) for p, c in todo}
+            pending = {}
+
+            def submit_ready():
+                for name in queue.ready():
+                    p, c = cfg_of[name]
+                    pending[submit(p, c)] = (p, c, time.monotonic())
+
+            submit_ready()
             while pending:
                 done, _ = wait(list(pending), timeout=POLL_SECONDS,
                                return_when=FIRST_COMPLETED)
@@ -197,6 +219,8 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
                             pending[submit(path, cfg)] = (path, cfg, time.monotonic())
                         else:
                             failures[path.name] = why
+                            for later in queue.failed(path.name):
+                                failures[later] = f"not run: it starts from {path.name}"
                         continue
                     if "interrupted" in row:
                         interrupted[path.name] = row.get("step")
@@ -207,6 +231,9 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
                     warn = f"; WARNING: {row['warnings']}" if row.get("warnings") else ""
                     progress.note(f"done {path.name} in {took:.0f} s{warn}")
                     write_results(out_dir, list(rows.values()))
+                    queue.finished(path.name)
+                    if stop() is None:
+                        submit_ready()
                 progress.update(len(rows), min(len(pending), n_slots), len(pending))
         except KeyboardInterrupt:  # a second signal: stop at once
             at_once = True
@@ -217,6 +244,8 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
         finally:
             if own:
                 pool.shutdown(wait=not at_once, cancel_futures=True)
+        # Chained jobs a stop kept from starting (their neighbour did not finish).
+        interrupted.update({name: None for name in queue.waiting if name not in failures})
     stop.clear()
     table = write_results(out_dir, list(rows.values()))
     wall = time.monotonic() - start

@@ -6,6 +6,7 @@ Example::
     inertial_numbers = [0.003, 0.01, 0.03, 0.1, 0.3]   # or top_speeds = [...] [m/s]
     # or: log_range = { start = 0.003, stop = 0.5, num = 8 }  (inertial numbers)
     label = "mono-5mm"                                   # names the mixture in tables/figures
+    chain = true          # each point starts from its neighbour's steady state (no compaction)
 
     [mixture] ... [cell] ... [state] pressure = 2000.0 ... (as a run config, without the drive)
 """
@@ -42,6 +43,10 @@ class SweepSpec(BaseModel):
     top_speeds: list[float] | None = Field(None, description="top-plate speeds [m/s]")
     log_range: LogRange | None = Field(None, description="log-spaced inertial numbers")
     label: str = Field("", description="name of the mixture in tables and figures")
+    chain: bool = Field(False, description=(
+        "start each state point from the final (steady) state of its neighbour instead of a "
+        "freshly compacted packing, from the highest inertial number (top speed) down; the "
+        "first point runs as an independent one (docs/protocol.md#chained-sweeps)"))
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -64,10 +69,20 @@ class SweepSpec(BaseModel):
             return "inertial_number", np.geomspace(r.start, r.stop, r.num).tolist()
         return "inertial_number", list(self.inertial_numbers)
 
+    def chain_order(self) -> list[int]:
+        """Indices of the points in chain order: the highest drive first, then down
+        (docs/protocol.md#chained-sweeps: the dilated state at the higher I compacts quickly
+        under the pressure servo at the next lower one)."""
+        _, values = self.drive()
+        return sorted(range(len(values)), key=lambda k: -values[k])
 
-def _config_hash(resolved: dict) -> str:
-    """Short hash of what a job computes: the checkpoint cadence does not change the result."""
+
+def _config_hash(resolved: dict, start: str | None = None) -> str:
+    """Short hash of what a job computes: the checkpoint cadence does not change the result;
+    a chained job's start (its neighbour's job name, "" for the chain's first) does."""
     physics = {k: v for k, v in resolved.items() if k != "checkpoint"}
+    if start is not None:
+        physics["chained_from"] = start
     return hashlib.sha256(json.dumps(physics, sort_keys=True).encode()).hexdigest()[:10]
 
 
@@ -96,6 +111,15 @@ class SweepConfig(BaseModel):
         sweep = cls(sweep=spec, base=data)
         names = [name for name, _ in sweep.run_configs(source)]  # every point valid now
         key, values = spec.drive()
+        if spec.chain:
+            backend = sweep.run_configs(source)[0][1].engine.backend
+            problem = ("needs at least 2 state points (there is 1): give more, or set "
+                       "chain = false" if len(values) < 2 else
+                       f"is for the numba engine only (engine.backend = {backend!r} writes no "
+                       "final state to start from): set chain = false or engine.backend = "
+                       "'numba'" if backend != "numba" else None)
+            if problem:
+                raise ConfigFileError(Path(source), [f"{source}: sweep.chain: {problem}"])
         for k, name in enumerate(names):
             if name in names[:k]:
                 field = "log_range" if spec.log_range is not None else f"{key}s"
@@ -114,7 +138,7 @@ class SweepConfig(BaseModel):
         is left out of the hash: it does not change the result).
         """
         key, values = self.sweep.drive()
-        out = []
+        cfgs = []
         for v in values:
             data = json.loads(json.dumps(self.base))
             state = {kk: vv for kk, vv in data.get("state", {}).items()
@@ -126,9 +150,25 @@ class SweepConfig(BaseModel):
             except ValidationError as exc:
                 raise ConfigFileError(Path(source),
                                       format_validation_error(exc, source, RunConfig)) from None
-            tag = "I" if key == "inertial_number" else "V"
-            out.append((f"{tag}{v:.4g}_{_config_hash(cfg.resolved())}", cfg))
-        return out
+            cfgs.append(cfg)
+        tag = "I" if key == "inertial_number" else "V"
+        names = [f"{tag}{v:.4g}_{_config_hash(c.resolved())}"
+                 for v, c in zip(values, cfgs, strict=True)]
+        if self.sweep.chain:  # a job's start is part of what it computes: in its name
+            previous = ""
+            for k in self.sweep.chain_order():
+                names[k] = f"{tag}{values[k]:.4g}_{_config_hash(cfgs[k].resolved(), previous)}"
+                previous = names[k]
+        return list(zip(names, cfgs, strict=True))
+
+    def chain_starts(self) -> dict[str, str | None]:
+        """Job name -> the job it starts from (None: from compaction), in chain order; empty
+        for a sweep without ``chain``."""
+        if not self.sweep.chain:
+            return {}
+        jobs = self.run_configs()
+        order = [jobs[k][0] for k in self.sweep.chain_order()]
+        return {name: (order[i - 1] if i else None) for i, name in enumerate(order)}
 
 
 def load_sweep_config(path: str | Path) -> SweepConfig:

@@ -3,7 +3,9 @@
 1. **Compact** under P with the shear off for ``compaction_time`` t_p, in COMPACTION_CHUNKS
    chunks.
 2. **Start shear** (the driver switches servo, springs, ...), then **ramp** the drive V
-   linearly from 0 over ``ramp_strain`` in RAMP_CHUNKS chunks.
+   linearly from 0 over ``ramp_strain`` in RAMP_CHUNKS chunks. A run chained to the steady
+   state of a neighbouring state point (:meth:`ProtocolRun.start_chained`) skips compaction
+   and ramps from the neighbour's V instead of 0.
 3. **Transient**: chunks of ``steady_window_strain / STEADY_CHUNKS`` until the steady-state test
    (:mod:`granmix.protocol.steady`) passes on the last STEADY_CHUNKS, or until
    ``max_transient_strain`` (then ``steady`` is False).
@@ -46,7 +48,7 @@ PROGRESS_FIELDS = ("phase", "chunk", "V", "V_target", "gap", "strain", "history"
                    "transient_start", "steady", "steady_strain", "steady_time", "every",
                    "n_snap", "n_written", "stresses", "sampling_steps", "sampling_wall",
                    "wall_time", "restarts", "sample_measures", "sampling_ended_by",
-                   "max_snap", "sampling_errors")
+                   "max_snap", "sampling_errors", "ramp_from")
 
 
 class ProtocolRun:
@@ -81,6 +83,7 @@ class ProtocolRun:
         self.sampling_ended_by: str | None = None
         self.max_snap = 0
         self.sampling_errors: dict | None = None
+        self.ramp_from = 0.0  # drive V the ramp starts from [m/s] (a chained run: > 0)
         # A chunk cut at a safe point: {"n": steps, "done": steps, "cell": chunk_state()}
         self.pending: dict | None = None
         self.pause: Callable[[], None] | None = None
@@ -105,6 +108,7 @@ class ProtocolRun:
         return {**self.progress_state(), "pending": None}
 
     def load_progress(self, state: dict) -> None:
+        state = {"ramp_from": 0.0, **state}  # checkpoints from before chained runs
         for k in PROGRESS_FIELDS:
             setattr(self, k, state[k])
         self.pending = state.get("pending")
@@ -182,11 +186,24 @@ class ProtocolRun:
         self.V_target = self.spec.drive_speed(self.gap)
         self.phase, self.chunk, self.strain = "ramp", 0, 0.0
 
+    def start_chained(self, V_from: float) -> None:
+        """Start at the ramp from a sheared steady state already in the driver (a chained
+        sweep, docs/protocol.md#chained-sweeps): no compaction, no start_shear (the state
+        carries the shear servo and the contact springs); the drive ramps from ``V_from``, the
+        neighbour's V [m/s], to this run's V_target, derived from the neighbour's gap."""
+        if self.phase != "compaction" or self.chunk != 0:
+            raise GranmixError("a chained start needs a run that has not started")
+        self.gap = self.driver.gap()
+        self.V_target = self.spec.drive_speed(self.gap)
+        self.V = self.ramp_from = float(V_from)
+        self.phase, self.chunk, self.strain = "ramp", 0, 0.0
+
     def _step_ramp(self):
-        """Ramp V linearly from 0 over ``ramp_strain`` in RAMP_CHUNKS steps."""
+        """Ramp V linearly from ``ramp_from`` (0, or a chained run's neighbour's V) to
+        V_target over ``ramp_strain`` in RAMP_CHUNKS steps."""
         ramp = self.spec.ramp_strain
         self.chunk += 1
-        self.V = self.V_target * self.chunk / RAMP_CHUNKS
+        self.V = self.ramp_from + (self.V_target - self.ramp_from) * self.chunk / RAMP_CHUNKS
         if self.pending is None:  # resumed inside the chunk: the drive is in the engine state
             self.driver.set_drive(self.V)
         if ramp > 0:

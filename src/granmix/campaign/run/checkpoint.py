@@ -47,6 +47,7 @@ from granmix.snapshots.atomic import describe_os_error, free_bytes, fsync_dir
 FORMAT_NAME = "granmix-checkpoint"
 FORMAT_VERSION = 2  # 2: per-pair image codes in the engine state (granmix.engine.images)
 FOLDER = "checkpoints"
+FINAL_STATE = "final_state.h5"  # a finished run's state, kept in a chained sweep
 _NAME = re.compile(r"^ckpt-(\d{6,})\.h5$")
 #: Free space required beyond twice the checkpoint's array bytes [bytes] (HDF5 metadata, and
 #: room for the snapshot file to keep growing).
@@ -139,10 +140,32 @@ def write_checkpoint(folder, sequence: int, engine: dict, protocol: dict, config
         file is left behind and the older checkpoints are untouched.
     """
     folder = Path(folder)
+    final = folder / f"ckpt-{sequence:06d}.h5"
+    _write_state_file(final, sequence, engine, protocol, config)
+    for _, old in checkpoint_paths(folder)[:-keep]:
+        try:
+            old.unlink()
+        except OSError:
+            pass
+    return final
+
+
+def write_final_state(job_dir, engine: dict, protocol: dict, config: dict) -> Path:
+    """Write a finished run's final state, ``job_dir/final_state.h5`` (the checkpoint format,
+    atomically): what the next run of a chained sweep starts from
+    (docs/protocol.md#chained-sweeps); :func:`read_checkpoint` reads it back."""
+    final = Path(job_dir) / FINAL_STATE
+    _write_state_file(final, 0, engine, protocol, config)
+    return final
+
+
+def _write_state_file(final: Path, sequence: int, engine: dict, protocol: dict,
+                      config: dict) -> None:
+    """The engine state, protocol progress and config into ``final``, atomically."""
+    folder = final.parent
     engine = _normalise(engine)
     protocol_json = json.dumps(protocol, sort_keys=True)
     config_json = json.dumps(config, sort_keys=True)
-    final = folder / f"ckpt-{sequence:06d}.h5"
     tmp = folder / f".{final.name}.tmp"
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -177,12 +200,6 @@ def write_checkpoint(folder, sequence: int, engine: dict, protocol: dict, config
             except OSError:
                 pass
     fsync_dir(folder)
-    for _, old in checkpoint_paths(folder)[:-keep]:
-        try:
-            old.unlink()
-        except OSError:
-            pass
-    return final
 
 
 def discard_temporaries(folder) -> list[Path]:

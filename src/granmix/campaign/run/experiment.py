@@ -30,8 +30,14 @@ import numpy as np
 from granmix import __version__
 from granmix.campaign.cells import SnapshotSink, build_cell_of
 from granmix.campaign.progress import RunProgress
+from granmix.campaign.run.chained import start_from_neighbour
 from granmix.campaign.run.checkpoint import FOLDER as CHECKPOINTS
-from granmix.campaign.run.checkpoint import CheckpointSchedule, checkpoint_paths, write_checkpoint
+from granmix.campaign.run.checkpoint import (
+    CheckpointSchedule,
+    checkpoint_paths,
+    write_checkpoint,
+    write_final_state,
+)
 from granmix.campaign.run.record import run_record
 from granmix.campaign.run.resume import resume_run
 from granmix.campaign.run.signals import RunInterrupted, StopSignals
@@ -156,7 +162,8 @@ def _execute(run: ProtocolRun, checkpointer: _Checkpointer, stop: StopSignals, o
 def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None = None,
                    force: bool = False, resume: bool = False, quiet: bool = False,
                    handle_signals: bool = True, hooks: RunHooks | None = None,
-                   stop_request=None) -> dict:
+                   stop_request=None, start_state=None, started_from: str = "compaction",
+                   keep_final_state: bool = False) -> dict:
     """Run one experiment into ``out`` (snapshots.h5, run.json); returns run.json's content.
 
     Checkpoints go to ``out/checkpoints`` (``cfg.checkpoint``); ``resume=True`` continues from
@@ -165,6 +172,12 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
     point (at most SEGMENT_STEPS steps away), close the snapshot file and raise
     :class:`RunInterrupted`; so does a ``stop_request()`` that returns a signal number. The
     checkpoints are deleted once run.json (written last, atomically) marks the run complete.
+
+    A chained sweep's run (docs/protocol.md#chained-sweeps) gives ``start_state``, the
+    neighbour's ``final_state.h5``: without ``resume`` it starts there, at the ramp, instead of
+    compacting a fresh packing; ``started_from`` (the neighbour's job name, "compaction"
+    otherwise) goes into run.json; ``keep_final_state`` writes ``out/final_state.h5`` before
+    run.json, for the next run of the chain.
     """
     hooks = hooks or RunHooks()
     if cfg.engine.backend == "lammps":
@@ -196,6 +209,8 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
             shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
             (out / SNAPSHOTS).unlink(missing_ok=True)
             sequence, resumed_from = 0, None
+            if start_state is not None:
+                start_from_neighbour(run, cfg.resolved(), start_state, threads)
         checkpointer = _Checkpointer(cfg, out, run, sequence, hooks)
         try:
             with progress:
@@ -207,8 +222,13 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
               "history": cfg.engine.contact.history, "threads": cell.simulation.threads}
     info = run_record(cfg, cell, result.to_json(), label=label, versions=_versions(),
                       engine=engine, wall_time=checkpointer.elapsed(), restarts=run.restarts,
-                      sampling_steps=result.sampling_steps, sampling_wall=result.sampling_wall)
+                      sampling_steps=result.sampling_steps, sampling_wall=result.sampling_wall,
+                      started_from=started_from)
     info["resumed_from_step"] = resumed_from  # of this session (None: it ran from step 0)
+    if keep_final_state:
+        write_final_state(out, cell.simulation.export_state(),
+                          {"servo_phase": run.servo_phase, **run.checkpoint_state()},
+                          cfg.resolved())
     atomic_write_json(out / "run.json", info)
     shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)  # the run is complete: not needed
     return info
