@@ -12,6 +12,9 @@ bit-identically (same thread count):
   (JSON: phase, chunks done, strain, drive V, gap, the transient history, snapshots written,
   ...), ``config`` (JSON, the resolved run config) and ``sha256``, a digest of all of it.
 
+A chained sweep keeps each finished run's state in the same format, ``DIR/final_state.h5``
+(:func:`write_final_state`), for the next state point to start from.
+
 There is no random-number state to save: the only randomness of a run is the seeded initial
 packing, and the checkpoint holds the packing itself.
 

@@ -1,0 +1,224 @@
+"""Wall time to a mu(I), phi(I) curve at given error targets: today's protocol against
+sampling to a target error plus chained state points, side by side on the same machine.
+
+    .venv/bin/python benchmarks/time_to_curve.py --quick          # 3 points, ~250 grains
+    .venv/bin/python benchmarks/time_to_curve.py                  # 8 points 3e-3..0.5, ~590
+    .venv/bin/python benchmarks/time_to_curve.py --bidisperse     # 2-5 mm 50/50 by volume
+
+The curve: ``--points`` inertial numbers log-spaced from ``--I-min`` to ``--I-max`` in the
+Lees-Edwards box at P = 2 kPa (monodisperse 5 mm, or 2-5 mm 50/50 by volume), the protocol of
+the reduced campaign (``granmix.campaign.profiles.REDUCED_PROTOCOL``), a snapshot every 0.05
+strain. A point meets the targets when its coarse-grained block-averaged errors (summary.json,
+what ``granmix cg`` reports) are stderr(mu) / mu <= ``--target-mu`` and stderr(phi) <=
+``--target-phi``, both blockings converged. ``--quick``: 3 points from 0.1 to 0.5 in a box
+of 6 D43 (~250 grains), phi target 0.002 (0.001 needs ~50 strain units in so small a box),
+windows up to 16 strain.
+
+old: what a user does today: independent runs from fresh packings, every point with the same
+  fixed sampling window. The shortest window that brings every point under the targets is
+  found by doubling: the whole curve with ``--window`` strain, then 2x, 4x, ... (up to
+  ``--max-window``) until every point passes. The old time is the wall time of that last,
+  passing curve alone (the search before it is not counted: a user who knew the window would
+  not pay it).
+new: one chained sweep (``[sweep] chain = true``, docs/protocol.md#chained-sweeps) that
+  samples to the targets (``target_mu_stderr`` / ``target_phi_stderr``, at least ``--window``,
+  at most ``--max-window`` strain).
+
+Both run as ``granmix sweep`` does, on a local pool of ``--workers`` processes (default 1: a
+chain is sequential, so with W workers the old independent curve can be up to W times faster
+while the new one is not; the speed-up is stated for the given W). A small chained sweep with
+targets runs first, untimed, so that neither side pays the kernels' compilation. Each point's
+errors, sampling strain, run wall time and start are printed, then the totals, and last
+``time-to-curve speedup new/old: X`` (old wall / new wall). Results go to
+``benchmarks/results/time_to_curve-<date>[-quick][-bidisperse].{json,txt}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from granmix.campaign.bench import machine_info
+from granmix.campaign.profiles import REDUCED_PROTOCOL
+from granmix.campaign.sweep import run_sweep
+from granmix.config.sweep import SweepConfig
+
+RESULTS = Path(__file__).resolve().parent / "results"
+MONO = [{"diameter_mm": 5.0, "density": 1050.0, "friction": 0.53, "restitution": 0.6,
+         "fraction": 1.0}]
+BIDISPERSE = [{**MONO[0], "diameter_mm": 2.0, "fraction": 0.5},
+              {**MONO[0], "diameter_mm": 5.0, "fraction": 0.5}]
+INTERVAL_STRAIN = 0.05
+
+
+def base_config(args, box: float) -> dict:
+    return {"seed": 1, "mixture": {"phase": BIDISPERSE if args.bidisperse else MONO},
+            "cell": {"kind": "lees_edwards", "length_x": box, "length_z": box,
+                     "bed_height": box},
+            "state": {"pressure": 2000.0}, "protocol": dict(REDUCED_PROTOCOL)}
+
+
+def sweep_of(base: dict, points: list[float], sampling: dict, chain: bool) -> SweepConfig:
+    return SweepConfig.from_dict({**base, "sampling": {"interval_strain": INTERVAL_STRAIN,
+                                                       **sampling},
+                                  "sweep": {"inertial_numbers": points, "chain": chain,
+                                            "label": "new" if chain else "old"}})
+
+
+def timed_sweep(sweep: SweepConfig, out: Path, workers: int) -> tuple[float, list[dict]]:
+    """(wall time [s], one record per point, highest I first) of a sweep run into ``out``."""
+    t0 = time.monotonic()
+    table = run_sweep(sweep, out, workers=workers, quiet=True)
+    wall = time.monotonic() - t0
+    points = []
+    for row in table.to_dict("records"):
+        job = out / "runs" / row["job"]
+        run = json.loads((job / "run.json").read_text())
+        summary = json.loads((job / "summary.json").read_text())
+        points.append({
+            "I": row["target_inertial_number"], "mu": row["mu"],
+            "mu_rel_stderr": row["mu_stderr"] / abs(row["mu"]), "phi": row["phi"],
+            "phi_stderr": row["phi_stderr"],
+            "converged": bool(summary["mu"].get("block_converged")
+                              and summary["phi"].get("block_converged")),
+            "steady": bool(run["steady"]), "sampling_strain": run["sampling_strain"],
+            "ended_by": run.get("sampling_ended_by"), "started_from": run["started_from"],
+            "run_wall": run["wall_time"], "n_particles": run["n_particles"]})
+    return wall, sorted(points, key=lambda p: -p["I"])
+
+
+def meets(p: dict, args) -> bool:
+    return (p["converged"] and p["mu_rel_stderr"] <= args.target_mu
+            and p["phi_stderr"] <= args.target_phi)
+
+
+def describe(p: dict, args) -> str:
+    start = "compaction" if p["started_from"] == "compaction" else "chained"
+    return (f"  I={p['I']:<8.4g} mu={p['mu']:.4f} +- {100 * p['mu_rel_stderr']:5.2f}%  "
+            f"phi={p['phi']:.4f} +- {p['phi_stderr']:.4f}  "
+            f"{'meets' if meets(p, args) else 'MISSES'} targets  "
+            f"window={p['sampling_strain']:6.2f} ({p['ended_by']})  steady={p['steady']}  "
+            f"run={p['run_wall']:7.1f} s  from {start}")
+
+
+def warm_up(base: dict, tmp: Path, workers: int) -> None:
+    """Compile every kernel the timed sweeps use (engine, coarse graining, chained start)."""
+    small = {**base, "cell": {**base["cell"], "length_x": 4.0, "length_z": 4.0,
+                              "bed_height": 4.0},
+             "protocol": {"compaction_time": 2.0, "ramp_strain": 0.05,
+                          "steady_window_strain": 0.2, "max_transient_strain": 0.2}}
+    sampling = {"window_strain": 0.1, "target_mu_stderr": 1e-6, "max_window_strain": 0.2}
+    run_sweep(sweep_of(small, [0.4, 0.5], sampling, chain=True), tmp / "warm-up",
+              workers=workers, quiet=True)
+
+
+def main(argv=None) -> float:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="3 points 0.1..0.5, box 6 D43")
+    ap.add_argument("--bidisperse", action="store_true", help="2-5 mm 50/50 by volume")
+    ap.add_argument("--points", type=int, help="number of inertial numbers (8; quick 3)")
+    ap.add_argument("--I-min", type=float, help="smallest I (3e-3; quick 0.1)")
+    ap.add_argument("--I-max", type=float, default=0.5, help="largest I")
+    ap.add_argument("--box", type=float, help="cube side [D43] (8, bidisperse 7; quick 6)")
+    ap.add_argument("--target-mu", type=float, default=0.02, help="stderr(mu) / mu")
+    ap.add_argument("--target-phi", type=float, help="stderr(phi) (0.001; quick 0.002)")
+    ap.add_argument("--window", type=float, default=1.0,
+                    help="old: first window tried; new: shortest window [strain]")
+    ap.add_argument("--max-window", type=float,
+                    help="longest window [strain] (32; quick 16)")
+    ap.add_argument("--workers", type=int, default=1, help="pool size of both sweeps")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args(argv)
+    # A box of ~250 grains needs ~50 strain units for stderr(phi) = 0.001 (measured: 0.0013
+    # after 32 at I = 0.22 and 0.5): the quick case asks for 0.002.
+    args.target_phi = args.target_phi or (0.002 if args.quick else 0.001)
+    args.max_window = args.max_window or (16.0 if args.quick else 32.0)
+    n = args.points or (3 if args.quick else 8)
+    I_min = args.I_min or (0.1 if args.quick else 3e-3)
+    box = args.box or (6.0 if args.quick else 7.0 if args.bidisperse else 8.0)
+    points = [float(I_min * (args.I_max / I_min) ** (k / max(n - 1, 1))) for k in range(n)]
+    base = base_config(args, box)
+    machine = machine_info()
+    case = f"{'bidisperse 2-5 mm' if args.bidisperse else 'monodisperse 5 mm'}, box {box:g} D43"
+    print(f"# time to curve: {case}, I = {', '.join(f'{p:.3g}' for p in points)}; targets "
+          f"mu {100 * args.target_mu:g} %, phi {args.target_phi:g}; workers {args.workers}")
+    print(f"# machine: {machine['cpu']}, {machine['cores']} cores, loadavg {machine['loadavg']}",
+          flush=True)
+    t_start = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="time_to_curve-") as tmp:
+        tmp = Path(tmp)
+        warm_up(base, tmp, args.workers)
+        new_sampling = {"window_strain": args.window, "target_mu_stderr": args.target_mu,
+                        "target_phi_stderr": args.target_phi,
+                        "max_window_strain": args.max_window}
+        new_wall, new = timed_sweep(sweep_of(base, points, new_sampling, chain=True),
+                                    tmp / "new", args.workers)
+        print(f"new (chained, sampling to target): {new_wall:.1f} s")
+        for p in new:
+            print(describe(p, args), flush=True)
+        tries, window = [], args.window
+        while True:
+            wall, old = timed_sweep(sweep_of(base, points, {"window_strain": window}, False),
+                                    tmp / f"old-{window:g}", args.workers)
+            ok = all(meets(p, args) for p in old)
+            tries.append({"window": window, "wall": wall, "points": old, "all_meet": ok})
+            print(f"old (independent, window {window:g} strain): {wall:.1f} s, "
+                  f"{sum(meets(p, args) for p in old)}/{len(old)} points meet the targets")
+            for p in old:
+                print(describe(p, args), flush=True)
+            if ok or 2 * window > args.max_window:
+                break
+            window *= 2
+    old_wall = tries[-1]["wall"]
+    speedup = old_wall / new_wall
+    total = time.monotonic() - t_start
+    machine["loadavg_end"] = machine_info()["loadavg"]
+    lines = [f"old: window {tries[-1]['window']:g} strain, {old_wall:.1f} s"
+             + ("" if tries[-1]["all_meet"] else
+                f" (NOT every point meets the targets at the longest window {args.max_window:g}:"
+                " the old time is a lower bound)"),
+             f"new: {new_wall:.1f} s, {sum(meets(p, args) for p in new)}/{len(new)} points meet "
+             "the targets",
+             f"benchmark wall time (warm-up and window search included): {total:.0f} s; "
+             f"loadavg at the end {machine['loadavg_end']}"]
+    print("\n".join(lines))
+    _save(args, case, points, machine, new_wall, new, tries, speedup, total)
+    print(f"time-to-curve speedup new/old: {speedup:.2f}")
+    return speedup
+
+
+def _save(args, case, points, machine, new_wall, new, tries, speedup, total) -> None:
+    args.out.mkdir(parents=True, exist_ok=True)
+    stamp = datetime.now(UTC)
+    name = (f"time_to_curve-{stamp:%Y%m%d-%H%M}{'-quick' if args.quick else ''}"
+            f"{'-bidisperse' if args.bidisperse else ''}")
+    doc = {"benchmark": "time to curve", "date": stamp.isoformat(timespec="seconds"),
+           "command": " ".join(["benchmarks/time_to_curve.py", *sys.argv[1:]]),
+           "case": case, "points": points, "machine": machine,
+           "targets": {"mu_rel_stderr": args.target_mu, "phi_stderr": args.target_phi},
+           "workers": args.workers, "new": {"wall": new_wall, "points": new},
+           "old": tries, "speedup": speedup, "wall_total": total}
+    (args.out / f"{name}.json").write_text(json.dumps(doc, indent=1, default=_plain) + "\n")
+    text = [f"# {doc['benchmark']} {doc['date']}: {doc['command']}", f"# {case}",
+            f"# machine: {machine}", f"new: {new_wall:.1f} s"]
+    text += [describe(p, args) for p in new]
+    for t in tries:
+        text.append(f"old window {t['window']:g}: {t['wall']:.1f} s")
+        text += [describe(p, args) for p in t["points"]]
+    text += [f"benchmark wall time: {total:.0f} s",
+             f"time-to-curve speedup new/old: {speedup:.2f}"]
+    (args.out / f"{name}.txt").write_text("\n".join(text) + "\n")
+
+
+def _plain(x):
+    return None if isinstance(x, float) and not math.isfinite(x) else float(x)
+
+
+if __name__ == "__main__":
+    main()
