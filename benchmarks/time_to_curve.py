@@ -1,7 +1,7 @@
 """Wall time to a mu(I), phi(I) curve at given error targets: today's protocol against
 sampling to a target error plus chained state points, side by side on the same machine.
 
-    .venv/bin/python benchmarks/time_to_curve.py --quick          # 3 points, ~250 grains
+    .venv/bin/python benchmarks/time_to_curve.py --quick          # 3 points, ~140 grains
     .venv/bin/python benchmarks/time_to_curve.py                  # 8 points 3e-3..0.5, ~590
     .venv/bin/python benchmarks/time_to_curve.py --bidisperse     # 2-5 mm 50/50 by volume
 
@@ -10,9 +10,10 @@ Lees-Edwards box at P = 2 kPa (monodisperse 5 mm, or 2-5 mm 50/50 by volume), th
 the reduced campaign (``granmix.campaign.profiles.REDUCED_PROTOCOL``), a snapshot every 0.05
 strain. A point meets the targets when its coarse-grained block-averaged errors (summary.json,
 what ``granmix cg`` reports) are stderr(mu) / mu <= ``--target-mu`` and stderr(phi) <=
-``--target-phi``, both blockings converged. ``--quick``: 3 points from 0.1 to 0.5 in a box
-of 6 D43 (~250 grains), phi target 0.002 (0.001 needs ~50 strain units in so small a box),
-windows up to 16 strain.
+``--target-phi``, both blockings converged. ``--quick``: 3 points from 0.15 to 0.5 in a box
+of 5 D43 (~140 grains), targets 3 % and 0.003 (stderr(phi) = 0.001 needs ~50 strain units in a
+box of ~250 grains: measured 0.0013 after 32 at I = 0.22 and 0.5), windows up to 8 strain: a
+check of the procedure in ~15 minutes, not the measurement.
 
 old: what a user does today: independent runs from fresh packings, every point with the same
   fixed sampling window. The shortest window that brings every point under the targets is
@@ -120,28 +121,28 @@ def warm_up(base: dict, tmp: Path, workers: int) -> None:
 
 def main(argv=None) -> float:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="3 points 0.1..0.5, box 6 D43")
+    ap.add_argument("--quick", action="store_true", help="3 points 0.15..0.5, box 5 D43")
     ap.add_argument("--bidisperse", action="store_true", help="2-5 mm 50/50 by volume")
     ap.add_argument("--points", type=int, help="number of inertial numbers (8; quick 3)")
-    ap.add_argument("--I-min", type=float, help="smallest I (3e-3; quick 0.1)")
+    ap.add_argument("--I-min", type=float, help="smallest I (3e-3; quick 0.15)")
     ap.add_argument("--I-max", type=float, default=0.5, help="largest I")
-    ap.add_argument("--box", type=float, help="cube side [D43] (8, bidisperse 7; quick 6)")
-    ap.add_argument("--target-mu", type=float, default=0.02, help="stderr(mu) / mu")
-    ap.add_argument("--target-phi", type=float, help="stderr(phi) (0.001; quick 0.002)")
+    ap.add_argument("--box", type=float, help="cube side [D43] (8, bidisperse 7; quick 5)")
+    ap.add_argument("--target-mu", type=float, help="stderr(mu) / mu (0.02; quick 0.03)")
+    ap.add_argument("--target-phi", type=float, help="stderr(phi) (0.001; quick 0.003)")
     ap.add_argument("--window", type=float, default=1.0,
                     help="old: first window tried; new: shortest window [strain]")
     ap.add_argument("--max-window", type=float,
-                    help="longest window [strain] (32; quick 16)")
+                    help="longest window [strain] (32; quick 8)")
     ap.add_argument("--workers", type=int, default=1, help="pool size of both sweeps")
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
-    # A box of ~250 grains needs ~50 strain units for stderr(phi) = 0.001 (measured: 0.0013
-    # after 32 at I = 0.22 and 0.5): the quick case asks for 0.002.
-    args.target_phi = args.target_phi or (0.002 if args.quick else 0.001)
-    args.max_window = args.max_window or (16.0 if args.quick else 32.0)
+    # The quick case's looser targets: see the module docstring.
+    args.target_mu = args.target_mu or (0.03 if args.quick else 0.02)
+    args.target_phi = args.target_phi or (0.003 if args.quick else 0.001)
+    args.max_window = args.max_window or (8.0 if args.quick else 32.0)
     n = args.points or (3 if args.quick else 8)
-    I_min = args.I_min or (0.1 if args.quick else 3e-3)
-    box = args.box or (6.0 if args.quick else 7.0 if args.bidisperse else 8.0)
+    I_min = args.I_min or (0.15 if args.quick else 3e-3)
+    box = args.box or (5.0 if args.quick else 7.0 if args.bidisperse else 8.0)
     points = [float(I_min * (args.I_max / I_min) ** (k / max(n - 1, 1))) for k in range(n)]
     base = base_config(args, box)
     machine = machine_info()

@@ -138,3 +138,15 @@ def test_a_chained_sweep_stopped_midway_resumes_and_completes(tmp_path):
     resumed = record(out, order[1])
     assert resumed["resumed_from_step"] == interrupted[order[1]] and resumed["restarts"] == 1
     _check_chain(s, out, table)
+
+
+def test_a_chain_is_released_one_job_at_a_time_and_a_failure_stops_the_rest_of_it():
+    from granmix.campaign.chain import JobQueue
+
+    # chain a -> b -> c, an independent job d, and e chained to a job already complete
+    queue = JobQueue(["a", "b", "c", "d", "e"], {"b": "a", "c": "b", "e": "z"}, ["z"])
+    assert queue.ready() == ["a", "d", "e"]
+    assert queue.ready() == []  # b waits for a
+    queue.finished("a")
+    assert queue.ready() == ["b"]
+    assert queue.failed("b") == ["c"] and queue.waiting == []

@@ -75,7 +75,7 @@ def results_row(job_dir: Path) -> dict:
     row = {"job": job_dir.name}
     for key in ("label", "top_speed", "target_inertial_number", "pressure", "pressure_error",
                 "steady", "steady_time", "particle_steps_per_second", "n_particles",
-                "sampling_ended_by"):
+                "sampling_ended_by", "started_from"):
         row[key] = run.get(key)
     for k in MEASURES:
         entry = summary.get(k, {})
