@@ -59,6 +59,10 @@ def fit(
     include_unsteady: bool = typer.Option(
         False, "--include-unsteady",
         help="Also fit runs with warnings (not steady, I > 20 % off target, P error > 1 %)."),
+    collapse_with: list[Path] = typer.Option(
+        None, "--collapse-with",
+        help="More run, sweep or campaign folders (other geometries) whose points join this "
+             "folder's in the collapse scatter table (repeatable; docs/collapse.md)."),
 ):
     """Fit mu(I), phi(I) and the scaling laws: DIR/fit.json.
 
@@ -80,6 +84,8 @@ def fit(
     if result.get("mu1") is None and result.get("phic") is None:
         raise GranmixError("fit: neither mu(I) nor phi(I) could be fitted: "
                            + "; ".join(result["notes"]))
+    result["collapse"] = _collapse_scatter([sweep_dir, *(collapse_with or [])],
+                                           include_unsteady)
     atomic_write_json(sweep_dir / "fit.json", result)
     if names:
         typer.echo(f"left out ({len(names)} runs with warnings; --include-unsteady to fit "
@@ -92,7 +98,40 @@ def fit(
             typer.echo(f"NOT DETERMINED: {name}")
     for note in result["notes"]:
         typer.echo(f"note: {note}")
+    _show_collapse(result["collapse"])
     typer.echo(f"wrote {sweep_dir / 'fit.json'}")
+
+
+def _collapse_scatter(folders: list[Path], include_flagged: bool) -> dict | None:
+    """The scatter of each geometry about the paper's cubics (docs/collapse.md); None when the
+    fitted folder holds no finished run (a results table alone) and no other folder is
+    given. Folders given with --collapse-with must hold finished runs."""
+    from granmix.rheology.collapse import collapse_points, collapse_scatter
+
+    try:
+        collapse_points(folders[:1])
+    except InputError:
+        if len(folders) == 1:
+            return None
+        folders = folders[1:]
+    return collapse_scatter(collapse_points(folders), include_flagged=include_flagged)
+
+
+def _show_collapse(collapse: dict | None) -> None:
+    if not collapse:
+        return
+    typer.echo("collapse: scatter about the paper's cubics, eq. (34) ln(mu Theta^1/6) and "
+               "eq. (35) ln(mu Theta^1/6 / phi^2)")
+    typer.echo(f"{'geometry':<13}{'sizes':<6}{'law':<11}{'n':>6}{'rms ln':>9}{'in 5 %':>8}"
+               f"{'in 15 %':>9}")
+    for r in collapse["rows"]:
+        if not r["n"]:
+            continue
+        typer.echo(f"{r['geometry']:<13}{r['dispersity']:<6}{r['law']:<11}{r['n']:>6}"
+                   f"{r['rms_ln']:>9.3f}{r['within_5pct']:>8.0%}{r['within_15pct']:>9.0%}")
+    if collapse["left_out_flagged"]:
+        typer.echo(f"collapse: {collapse['left_out_flagged']} points of runs with warnings "
+                   "left out (--include-unsteady counts them)")
 
 
 @app.command()
@@ -104,6 +143,14 @@ def figures(
                                       help="A calibration file: its curves beside the paper's "
                                            "(campaign folders; default DIR/coefficients.toml "
                                            "when present)."),
+    collapse: bool = typer.Option(
+        False, "--collapse", help="Draw the three-geometry collapse (paper Fig. 9) of all "
+                                  "the folders' runs: collapse_fig9.png/.pdf "
+                                  "(docs/collapse.md)."),
+    nonlocal_fit: Path = typer.Option(
+        None, "--nonlocal", help="A fit.json of granmix fit (a simple-shear sweep): draw each "
+                                 "gravity run's measured shear rate against the local mu(I) "
+                                 "law's (docs/collapse.md)."),
 ):
     """Draw mu(I), phi(I), parity and scaling figures of sweeps (PNG and PDF), the profiles of
     one run, or a campaign's figures.
@@ -112,6 +159,10 @@ def figures(
     scalings, with the paper's and the calibrated curves (docs/calibration.md)."""
     from granmix.cli.calibrate import campaign_figures, is_campaign
 
+    if collapse or nonlocal_fit is not None:
+        for path in _geometry_figures(sweep_dirs, out, collapse, nonlocal_fit):
+            typer.echo(str(path))
+        return
     if len(sweep_dirs) == 1 and is_campaign(sweep_dirs[0]):
         for path in campaign_figures(sweep_dirs[0], out, coefficients):
             typer.echo(str(path))
@@ -142,3 +193,28 @@ def figures(
     paths = write_figures(pd.concat(tables, ignore_index=True), fits, out)
     for p in paths:
         typer.echo(str(p))
+
+
+def _geometry_figures(folders: list[Path], out: Path | None, collapse: bool,
+                      nonlocal_fit: Path | None) -> list[Path]:
+    """``granmix figures DIR... --collapse`` and ``--nonlocal FIT``: docs/collapse.md."""
+    from granmix.figures.collapse import write_collapse_figure, write_nonlocal_figures
+    from granmix.rheology.collapse import collapse_points
+    from granmix.rheology.nonlocal_check import law_of_fit
+
+    out = out or folders[0] / "figures"
+    paths = []
+    if collapse:
+        points = collapse_points(folders)
+        if not len(points):
+            raise InputError("DIR", ", ".join(map(str, folders)),
+                             "runs with usable points (finite I, mu, phi, Theta > 0)")
+        paths += write_collapse_figure(points, out)
+    if nonlocal_fit is not None:
+        try:
+            fit_json = json.loads(Path(nonlocal_fit).read_text())
+        except (OSError, ValueError) as exc:
+            raise InputError("--nonlocal", str(nonlocal_fit),
+                             f"a readable fit.json of granmix fit ({exc})") from None
+        paths += write_nonlocal_figures(folders, law_of_fit(fit_json), out)
+    return paths

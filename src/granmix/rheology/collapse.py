@@ -1,0 +1,226 @@
+"""The three-geometry collapse (paper Fig. 9): the points, and their scatter about the cubics.
+
+Points (docs/collapse.md#the-points), one row each, from finished runs (``run.json`` complete
+and ``summary.json`` from ``granmix cg``):
+
+- simple shear (plane shear without gravity, and the Lees-Edwards box): the run's bulk value;
+- gravity and slope: one point per analysed y bin (``summary["local"]``: the bins farther than
+  the wall exclusion, default 3 D43, from both plates; the slope keeps only the bottom half of
+  the bed, as the paper does), and only the bins that yield measurably, ``I > 0`` and
+  ``I > YIELD_SIGNIFICANCE`` standard errors of I (the paper: "all the data presented are for
+  beds that are yielding, i.e. where a shear rate is measurable").
+
+A point also needs finite ``mu, phi, Theta > 0`` (logarithms of them are taken). A run whose
+points are doubtful is marked ``flagged``: bulk points as :mod:`granmix.rheology.quality`
+flags a results row; local points when the run never passed the steady-state test or its plate
+stress missed P by more than 1 % (a target I means nothing for a bin of a gravity bed).
+
+Scatter about a cubic (docs/collapse.md#scatter), with L = ln I and the scaled stress ratio
+y = mu Theta^p (eq. 34) or mu Theta^p / phi^2 (eq. 35): the ln residual r = ln y - cubic(L);
+``rms_ln = sqrt(mean r^2)``; a point is within q when the cubic's mu, mu_pred = mu exp(-r),
+lies within q of the measured mu: |exp(-r) - 1| <= q (the 5 % and 15 % lines of paper Fig. 8).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from granmix.core.errors import InputError
+from granmix.rheology.quality import PRESSURE_TOLERANCE, run_warnings
+from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
+
+#: Analysis mode of ``summary.json`` -> geometry of the collapse (the Lees-Edwards box is
+#: homogeneous simple shear without walls).
+GEOMETRY_OF_MODE = {"simple_shear": "simple_shear", "lees_edwards": "simple_shear",
+                    "gravity": "gravity", "slope": "slope"}
+GEOMETRIES = ("simple_shear", "gravity", "slope")
+DISPERSITIES = ("mono", "poly")
+#: A bin yields measurably when its I exceeds this many standard errors of I.
+YIELD_SIGNIFICANCE = 2.0
+#: The bands of the paper's Fig. 8: |mu_pred / mu - 1| within 5 % and 15 %.
+WITHIN = (0.05, 0.15)
+POINT_COLUMNS = ("geometry", "dispersity", "label", "job", "y", "I", "mu", "phi", "Theta",
+                 "I_stderr", "mu_stderr", "phi_stderr", "Theta_stderr", "flagged")
+_MEASURES = ("I", "mu", "phi", "Theta")
+
+
+def _json(path: Path) -> dict | None:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def dispersity(config: dict) -> str:
+    """``"mono"`` when every phase of a run config's mixture has the same diameter, else
+    ``"poly"`` (the paper's Fig. 9 tells size mixtures from one size; a density or friction
+    mixture of one size is monodisperse)."""
+    phases = ((config or {}).get("mixture") or {}).get("phase") or []
+    sizes = {float(p.get("diameter_mm", 5.0)) for p in phases}
+    return "poly" if len(sizes) > 1 else "mono"
+
+
+def _number(v) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return x if math.isfinite(x) else math.nan
+
+
+def _usable(row: dict) -> bool:
+    return all(row[k] > 0 for k in _MEASURES)  # NaN compares False
+
+
+def run_points(summary: dict, info: dict, *, job: str = "", label: str = "") -> list[dict]:
+    """The collapse points of one run (see the module docstring), from its ``summary.json``
+    and ``run.json`` contents."""
+    mode = summary.get("mode")
+    if mode not in GEOMETRY_OF_MODE:
+        raise InputError(f"{job or 'run'} summary.mode", mode, f"one of {sorted(GEOMETRY_OF_MODE)}")
+    base = {"geometry": GEOMETRY_OF_MODE[mode], "dispersity": dispersity(info.get("config")),
+            "label": label or str(info.get("label") or ""), "job": job}
+    local = summary.get("local")
+    if mode in ("simple_shear", "lees_edwards") or not local:
+        row = dict(base, y=math.nan)
+        for k in _MEASURES:
+            entry = summary.get(k) or {}
+            row[k], row[f"{k}_stderr"] = _number(entry.get("value")), _number(entry.get("stderr"))
+        results_row = {**info, **{k: row[k] for k in _MEASURES}}
+        row["flagged"] = bool(run_warnings(results_row))
+        return [row] if _usable(row) else []
+    perr = _number(info.get("pressure_error"))
+    doubtful = info.get("steady") is False or perr > PRESSURE_TOLERANCE
+    rows = []
+    for b, y in enumerate(local.get("y") or []):
+        row = dict(base, y=float(y), flagged=doubtful)
+        for k in _MEASURES:
+            entry = local.get(k) or {}
+            row[k] = _number((entry.get("value") or [None] * (b + 1))[b])
+            row[f"{k}_stderr"] = _number((entry.get("stderr") or [None] * (b + 1))[b])
+        err = row["I_stderr"]
+        yields = not (err > 0) or row["I"] > YIELD_SIGNIFICANCE * err
+        if _usable(row) and yields:
+            rows.append(row)
+    return rows
+
+
+def _run_folders(folder: Path) -> list[Path]:
+    """Run folders of a run, a sweep (``runs/*``) or a campaign (``sweeps/*/runs/*``)."""
+    if (folder / "summary.json").is_file():
+        return [folder]
+    found = sorted(p for p in folder.glob("runs/*") if p.is_dir())
+    found += sorted(p for p in folder.glob("sweeps/*/runs/*") if p.is_dir())
+    return found
+
+
+def finished_runs(folders):
+    """(run folder, run.json, summary.json) of every finished run under ``folders`` (run,
+    sweep or campaign folders); refuses a folder without one."""
+    out = []
+    for folder in map(Path, folders):
+        found = []
+        for run in _run_folders(folder):
+            info, summary = _json(run / "run.json"), _json(run / "summary.json")
+            if info and info.get("complete") and summary:
+                found.append((run, info, summary))
+        if not found:
+            raise InputError("DIR", str(folder), "a run, sweep or campaign folder with at least "
+                                                 "one finished run (run.json and summary.json)")
+        out.extend(found)
+    return out
+
+
+def collapse_points(folders):
+    """Every collapse point of the finished runs under ``folders`` (run, sweep or campaign
+    folders), as a pandas DataFrame with :data:`POINT_COLUMNS`."""
+    import pandas as pd
+
+    rows = []
+    for run, info, summary in finished_runs(folders):
+        rows.extend(run_points(summary, info, job=run.name))
+    return pd.DataFrame(rows, columns=list(POINT_COLUMNS))
+
+
+# ----------------------------------------------------------------------------- scatter
+def ln_residuals(I, mu, Theta, phi=None, *, law: str, coeffs=None) -> np.ndarray:
+    """r = ln(scaled stress ratio) - cubic(ln I) (default: the paper's cubic of ``law``)."""
+    coeffs = PAPER_CUBICS[law] if coeffs is None else coeffs
+    y = scaled_stress_ratio(mu, Theta, phi, law=law)
+    return np.log(y) - cubic(np.log(np.asarray(I, float)), coeffs)
+
+
+def scatter_stats(residuals) -> dict:
+    """n, rms of the ln residuals, and the fractions within 5 % and 15 % (module docstring);
+    None values for no point."""
+    r = np.asarray(residuals, float)
+    if r.size == 0:
+        return {"n": 0, "rms_ln": None, "within_5pct": None, "within_15pct": None}
+    rel = np.abs(np.exp(-r) - 1.0)
+    return {"n": int(r.size), "rms_ln": float(np.sqrt(np.mean(r * r))),
+            "within_5pct": float(np.mean(rel <= WITHIN[0])),
+            "within_15pct": float(np.mean(rel <= WITHIN[1]))}
+
+
+def _require(points, columns) -> None:
+    missing = [c for c in columns if c not in points.columns]
+    if missing:
+        raise InputError("collapse points", f"no column {missing[0]!r}",
+                         f"columns {', '.join(columns)} (granmix.rheology.collapse."
+                         "collapse_points makes them from run folders)")
+
+
+def collapse_scatter(points, *, cubics=None, include_flagged: bool = False) -> dict:
+    """Scatter of each geometry (and each geometry's mono- and polydisperse points) about each
+    cubic: the ``collapse`` entry of ``fit.json``.
+
+    Parameters
+    ----------
+    points : pandas.DataFrame
+        Columns ``geometry``, ``I``, ``mu``, ``Theta``, ``phi`` (``dispersity`` and ``flagged``
+        optional), as :func:`collapse_points` makes.
+    cubics : mapping law -> (c3, c2, c1, c0), optional
+        Default: the paper's eqs. (34) and (35), with p = 1/6.
+    include_flagged : bool
+        Also count points of runs with warnings.
+
+    Returns
+    -------
+    dict: ``rows`` (one per geometry, dispersity and law: ``geometry``, ``dispersity``
+    (``"all"``, ``"mono"``, ``"poly"``), ``law``, ``n``, ``rms_ln``, ``within_5pct``,
+    ``within_15pct``), ``left_out_flagged`` (points of runs with warnings not counted),
+    ``cubics`` and the definitions.
+    """
+    _require(points, ("geometry", "I", "mu", "Theta", "phi"))
+    unknown = sorted(set(points["geometry"].astype(str)) - set(GEOMETRIES))
+    if unknown:
+        raise InputError("collapse points geometry", unknown[0], f"one of {GEOMETRIES}")
+    cubics = dict(PAPER_CUBICS if cubics is None else cubics)
+    keep = np.ones(len(points), bool)
+    if "flagged" in points.columns and not include_flagged:
+        keep = ~points["flagged"].fillna(False).astype(bool).to_numpy()
+    used = points[keep]
+    disp = used["dispersity"].astype(str) if "dispersity" in used.columns else None
+    rows = []
+    for geometry in GEOMETRIES:
+        in_geometry = (used["geometry"] == geometry).to_numpy()
+        for which in ("all", *DISPERSITIES):
+            sel = in_geometry if which == "all" or disp is None else \
+                in_geometry & (disp == which).to_numpy()
+            if which != "all" and (disp is None or not sel.any()):
+                continue
+            sub = used[sel]
+            for law in SCALING_LAWS:
+                r = ln_residuals(sub["I"], sub["mu"], sub["Theta"], sub["phi"], law=law,
+                                 coeffs=cubics[law]) if len(sub) else []
+                rows.append({"geometry": geometry, "dispersity": which, "law": law,
+                             **scatter_stats(r)})
+    return {"rows": rows, "left_out_flagged": int((~keep).sum()),
+            "cubics": {law: list(c) for law, c in cubics.items()},
+            "residual": "r = ln(scaled mu) - cubic(ln I); within q: |exp(-r) - 1| <= q",
+            "yield_significance": YIELD_SIGNIFICANCE}
