@@ -100,7 +100,8 @@ def plot_nonlocal_profile(prediction: dict, *, bottom_y: float, D43: float, mu1:
         prediction["gammadot_local"]
     ok = np.isfinite(rate) & (rate > 0)
     ax.errorbar(rate[ok], h[ok], xerr=np.where(np.isfinite(err), err, 0.0)[ok], marker="o",
-                color=COLOURS[0], markersize=4, capsize=2, lw=1.0, label="measured (DEM, CG)")
+                ls="none", color=COLOURS[0], markersize=4, capsize=2, lw=1.0,
+                label="measured (DEM, CG)")
     flows = np.isfinite(local) & (local > 0)
     ax.plot(local[flows], h[flows], "-", color=PAPER_RED, lw=1.6,
             label=r"local $\mu(I)$ law: $I(\mu)\sqrt{P/\rho_s}/D_{43}$")
