@@ -103,17 +103,15 @@ def fit(
 
 
 def _collapse_scatter(folders: list[Path], include_flagged: bool) -> dict | None:
-    """The scatter of each geometry about the paper's cubics (docs/collapse.md); None when the
-    fitted folder holds no finished run (a results table alone) and no other folder is
-    given. Folders given with --collapse-with must hold finished runs."""
+    """The scatter of each geometry about the paper's cubics (docs/collapse.md): the points of
+    the fitted folder's finished runs and of the --collapse-with folders; None when there
+    are none (a fitted folder with a results table only, and no other folder)."""
     from granmix.rheology.collapse import collapse_points, collapse_scatter
 
-    try:
-        collapse_points(folders[:1])
-    except InputError:
-        if len(folders) == 1:
-            return None
+    if not any((folders[0] / sub).is_dir() for sub in ("runs", "sweeps")):
         folders = folders[1:]
+    if not folders:
+        return None
     return collapse_scatter(collapse_points(folders), include_flagged=include_flagged)
 
 

@@ -22,6 +22,7 @@ from granmix.figures.scaling import EQUATION, scaling_symbol
 from granmix.figures.style import (
     COLOURS,
     ERRORBAR_NOTE,
+    FLAGGED_COLOUR,
     FORMATS,
     LABEL_I,
     PAPER_RED,
@@ -34,6 +35,7 @@ from granmix.rheology.collapse import (
     GEOMETRIES,
     collapse_scatter,
     finished_runs,
+    has_runs,
 )
 from granmix.rheology.nonlocal_check import local_prediction
 from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
@@ -57,23 +59,31 @@ def _scatter_text(scatter: dict, law: str) -> str:
 def plot_collapse(points, *, include_flagged: bool = False) -> Figure:
     """Paper Fig. 9 from collapse points (:func:`granmix.rheology.collapse.collapse_points`)."""
     scatter = collapse_scatter(points, include_flagged=include_flagged)
+    doubtful = points.iloc[0:0]
     if "flagged" in points.columns and not include_flagged:
-        points = points[~points["flagged"].fillna(False).astype(bool)]
+        bad = points["flagged"].fillna(False).astype(bool)
+        points, doubtful = points[~bad], points[bad]
     fig, axes = new_figure(2)
-    I_line = log_span([points["I"].to_numpy(float)])
+    I_line = log_span([points["I"].to_numpy(float), doubtful["I"].to_numpy(float)])
     for letter, ax, law in zip("ab", axes, SCALING_LAWS, strict=True):
         handles = []
         for geometry in GEOMETRIES:
             marker, colour, name = GEOMETRY_STYLE[geometry]
-            for disp, face in (("mono", colour), ("poly", "none")):
+            for disp, fill in (("mono", "full"), ("poly", "none"), ("unknown", "left")):
                 sel = (points["geometry"] == geometry) & (points["dispersity"] == disp)
                 sub = points[sel]
                 if not len(sub):
                     continue
                 y = scaled_stress_ratio(sub["mu"], sub["Theta"], sub["phi"], law=law)
+                text = "sizes not recorded" if disp == "unknown" else f"{disp}disperse"
                 handles.append(ax.plot(sub["I"], y, linestyle="none", marker=marker,
-                                       color=colour, markerfacecolor=face, markersize=5,
-                                       alpha=0.8, label=f"{name}, {disp}disperse")[0])
+                                       color=colour, fillstyle=fill, markersize=5,
+                                       alpha=0.8, label=f"{name}, {text}")[0])
+        if len(doubtful):
+            y = scaled_stress_ratio(doubtful["mu"], doubtful["Theta"], doubtful["phi"], law=law)
+            handles += ax.plot(doubtful["I"], y, linestyle="none", marker=".",
+                               color=FLAGGED_COLOUR, label=f"runs with warnings, not counted "
+                                                           f"({len(doubtful)} points)")
         handles += ax.plot(I_line, np.exp(cubic(np.log(I_line), PAPER_CUBICS[law])),
                            color=PAPER_RED, lw=1.8, zorder=5,
                            label=f"paper, eq. {EQUATION[law]} (monodisperse simple shear)")
@@ -103,7 +113,7 @@ def plot_nonlocal_profile(prediction: dict, *, bottom_y: float, D43: float, mu1:
                 ls="none", color=COLOURS[0], markersize=4, capsize=2, lw=1.0,
                 label="measured (DEM, CG)")
     flows = np.isfinite(local) & (local > 0)
-    ax.plot(local[flows], h[flows], "-", color=PAPER_RED, lw=1.6,
+    ax.plot(np.where(flows, local, np.nan), h, "-", color=PAPER_RED, lw=1.6,
             label=r"local $\mu(I)$ law: $I(\mu)\sqrt{P/\rho_s}/D_{43}$")
     handles, _ = ax.get_legend_handles_labels()
     frozen = np.isfinite(local) & (local == 0)
@@ -143,7 +153,7 @@ def write_nonlocal_figures(folders, law: dict, out_dir, formats=FORMATS) -> list
     from granmix.core.errors import InputError
 
     paths: list[Path] = []
-    for run, info, summary in finished_runs(folders):
+    for run, info, summary in finished_runs([f for f in folders if has_runs(f)]):
         if summary.get("mode") != "gravity" or not summary.get("local"):
             continue
         pred = local_prediction(summary["local"], law, D43=float(summary["D43"]),

@@ -38,7 +38,7 @@ from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, sca
 GEOMETRY_OF_MODE = {"simple_shear": "simple_shear", "lees_edwards": "simple_shear",
                     "gravity": "gravity", "slope": "slope"}
 GEOMETRIES = ("simple_shear", "gravity", "slope")
-DISPERSITIES = ("mono", "poly")
+DISPERSITIES = ("mono", "poly", "unknown")  # unknown: a results table without sweep.json
 #: A bin yields measurably when its I exceeds this many standard errors of I.
 YIELD_SIGNIFICANCE = 2.0
 #: The bands of the paper's Fig. 8: |mu_pred / mu - 1| within 5 % and 15 %.
@@ -119,6 +119,11 @@ def _run_folders(folder: Path) -> list[Path]:
     return found
 
 
+def has_runs(folder) -> bool:
+    """Whether a folder is a run or holds run folders (a sweep's or a campaign's)."""
+    return bool(_run_folders(Path(folder)))
+
+
 def finished_runs(folders):
     """(run folder, run.json, summary.json) of every finished run under ``folders`` (run,
     sweep or campaign folders); refuses a folder without one."""
@@ -136,13 +141,54 @@ def finished_runs(folders):
     return out
 
 
-def collapse_points(folders):
-    """Every collapse point of the finished runs under ``folders`` (run, sweep or campaign
-    folders), as a pandas DataFrame with :data:`POINT_COLUMNS`."""
+def _has_table(folder: Path) -> bool:
+    return any((folder / n).is_file() for n in ("results.parquet", "results.csv"))
+
+
+def table_points(folder: Path) -> list[dict]:
+    """Bulk simple-shear points of a folder that holds only a results table (``results.csv``
+    or ``.parquet``, no run folders). A results table holds one bulk value per run: it serves
+    simple shear only. With the folder's ``sweep.json`` the cell is checked (a gravity or
+    slope sweep is refused: its points are the run folders' bins) and the sizes are read;
+    without it the rows are taken as simple shear of sizes ``"unknown"``."""
     import pandas as pd
 
+    name = next(n for n in ("results.parquet", "results.csv") if (folder / n).is_file())
+    table = (pd.read_parquet if name.endswith("parquet") else pd.read_csv)(folder / name)
+    sweep = _json(folder / "sweep.json")
+    sizes = "unknown"
+    if sweep:
+        cell = sweep.get("cell") or {}
+        if cell.get("kind") != "lees_edwards" and cell.get("gravity", "none") != "none":
+            raise InputError("DIR", str(folder), "the run folders of a gravity or slope sweep "
+                                                 "(its points are per-bin values of runs/*/"
+                                                 "summary.json, not the results table)")
+        sizes = dispersity(sweep) if (sweep.get("mixture") or {}).get("phase") else sizes
     rows = []
-    for run, info, summary in finished_runs(folders):
+    for rec in table.to_dict("records"):
+        row = {"geometry": "simple_shear", "dispersity": sizes,
+               "label": str(rec.get("label") or folder.name), "job": str(rec.get("job", "")),
+               "y": math.nan, "flagged": bool(run_warnings(rec))}
+        for k in _MEASURES:
+            row[k], row[f"{k}_stderr"] = _number(rec.get(k)), _number(rec.get(f"{k}_stderr"))
+        if _usable(row):
+            rows.append(row)
+    return rows
+
+
+def collapse_points(folders):
+    """Every collapse point of the finished runs under ``folders`` (run, sweep or campaign
+    folders; a folder with only a results table gives its rows, :func:`table_points`), as a
+    pandas DataFrame with :data:`POINT_COLUMNS`."""
+    import pandas as pd
+
+    rows, with_runs = [], []
+    for folder in map(Path, folders):
+        if not has_runs(folder) and _has_table(folder):
+            rows.extend(table_points(folder))
+        else:
+            with_runs.append(folder)
+    for run, info, summary in finished_runs(with_runs):
         rows.extend(run_points(summary, info, job=run.name))
     return pd.DataFrame(rows, columns=list(POINT_COLUMNS))
 
