@@ -9,7 +9,6 @@ all of them. A run is finished when its ``run.json`` says ``"complete": true`` a
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 from granmix.core.errors import InputError
 from granmix.materials.mixture import Mixture
 from granmix.materials.phase import Phase
+from granmix.snapshots.atomic import read_json_object
 
 RESULTS_FILES = ("results.parquet", "results.csv")
 #: A run with fewer snapshots than this gets a warning: block-averaged errors of fewer
@@ -25,14 +25,6 @@ FEW_SNAPSHOTS = 20
 #: A run whose steady plate normal stress is off P by more than this fraction gets a warning
 #: (the servo's target: < 1 %, docs of the plane-shear cell).
 PRESSURE_ERROR_LIMIT = 0.01
-
-
-def _json(path: Path) -> dict | None:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
 
 
 def is_sweep(path: Path) -> bool:
@@ -104,8 +96,8 @@ def expand(dirs) -> list[Path]:
 def _finished_runs(path: Path) -> list[Run]:
     runs = []
     for run_dir in sorted((path / "runs").glob("*")) if (path / "runs").is_dir() else []:
-        info = _json(run_dir / "run.json")
-        summary = _json(run_dir / "summary.json")
+        info = read_json_object(run_dir / "run.json")
+        summary = read_json_object(run_dir / "summary.json")
         if info and info.get("complete") and summary:
             runs.append(Run(run_dir, info, summary))
     return runs
@@ -155,14 +147,15 @@ def load_sweep(path: Path) -> Sweep:
     if not runs or not len(table):
         raise InputError("DIR", str(path), "a sweep with at least one finished run (runs/*/"
                                            "run.json complete and summary.json; results.csv)")
-    config = _json(path / "sweep.json") or runs[0].info.get("config") or {}
+    config = read_json_object(path / "sweep.json") or runs[0].info.get("config") or {}
     label = ((config.get("sweep") or {}).get("label") or runs[0].info.get("label")
              or path.name)
     if "label" not in table or table["label"].isna().all():
         table["label"] = label
     table["label"] = table["label"].fillna(label).astype(str)
-    status = _json(path / "sweep_status.json")
-    sweep = Sweep(path, str(label), config, runs, table, _json(path / "fit.json"), status,
+    status = read_json_object(path / "sweep_status.json")
+    fit = read_json_object(path / "fit.json")
+    sweep = Sweep(path, str(label), config, runs, table, fit, status,
                   mixture_of(config) or mixture_of(runs[0].info.get("config") or {}))
     for run in runs:
         sweep.warnings.extend(run_warnings(run))

@@ -23,7 +23,6 @@ lies within q of the measured mu: |exp(-r) - 1| <= q (the 5 % and 15 % lines of 
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -32,6 +31,7 @@ import numpy as np
 from granmix.core.errors import InputError
 from granmix.rheology.quality import PRESSURE_TOLERANCE, run_warnings
 from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
+from granmix.snapshots.atomic import read_json_object
 
 #: Analysis mode of ``summary.json`` -> geometry of the collapse (the Lees-Edwards box is
 #: homogeneous simple shear without walls).
@@ -46,14 +46,6 @@ WITHIN = (0.05, 0.15)
 POINT_COLUMNS = ("geometry", "dispersity", "label", "job", "y", "I", "mu", "phi", "Theta",
                  "I_stderr", "mu_stderr", "phi_stderr", "Theta_stderr", "flagged")
 _MEASURES = ("I", "mu", "phi", "Theta")
-
-
-def _json(path: Path) -> dict | None:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
 
 
 def dispersity(config: dict) -> str:
@@ -131,7 +123,8 @@ def finished_runs(folders):
     for folder in map(Path, folders):
         found = []
         for run in _run_folders(folder):
-            info, summary = _json(run / "run.json"), _json(run / "summary.json")
+            info = read_json_object(run / "run.json")
+            summary = read_json_object(run / "summary.json")
             if info and info.get("complete") and summary:
                 found.append((run, info, summary))
         if not found:
@@ -155,7 +148,7 @@ def table_points(folder: Path) -> list[dict]:
 
     name = next(n for n in ("results.parquet", "results.csv") if (folder / n).is_file())
     table = (pd.read_parquet if name.endswith("parquet") else pd.read_csv)(folder / name)
-    sweep = _json(folder / "sweep.json")
+    sweep = read_json_object(folder / "sweep.json")
     sizes = "unknown"
     if sweep:
         cell = sweep.get("cell") or {}

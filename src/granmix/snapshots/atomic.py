@@ -130,6 +130,16 @@ def atomic_write_json(path, obj, *, indent: int = 2, sort_keys: bool = True) -> 
     return atomic_write_text(path, text)
 
 
+def read_json_object(path) -> dict | None:
+    """The JSON object in ``path``, or None when the file is missing, unreadable, not JSON or
+    not an object (a run folder's files are read this way: a missing one means unfinished)."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
 def free_bytes(folder) -> int:
     """Bytes available to this (unprivileged) user on the file system holding ``folder``."""
     st = os.statvfs(folder)
