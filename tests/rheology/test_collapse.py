@@ -102,3 +102,23 @@ def test_gravity_bins_that_do_not_yield_or_are_not_finite_are_left_out():
     assert not any(r["flagged"] for r in rows)
     info["pressure_error"] = 0.05  # the plate missed P: every bin of the run is doubtful
     assert all(r["flagged"] for r in run_points(summary, info))
+
+
+def test_a_results_table_alone_is_bulk_simple_shear_and_a_gravity_table_is_refused(tmp_path):
+    """Without run folders a results table gives its rows as simple shear (sizes from
+    sweep.json, else unknown); a gravity sweep's table is refused (its points are bins)."""
+    from granmix.rheology.collapse import collapse_points
+
+    folder = tmp_path / "le"
+    folder.mkdir()
+    pd.DataFrame({"job": ["a", "b"], "I": [0.01, 0.1], "mu": [0.3, 0.4], "phi": [0.59, 0.57],
+                  "Theta": [1e-4, 3e-3]}).to_csv(folder / "results.csv", index=False)
+    points = collapse_points([folder])
+    assert list(points["geometry"]) == ["simple_shear"] * 2
+    assert set(points["dispersity"]) == {"unknown"}
+    (folder / "sweep.json").write_text('{"cell": {"kind": "plane_shear", "gravity": "none"}, '
+                                       '"mixture": {"phase": [{"diameter_mm": 5.0}]}}')
+    assert set(collapse_points([folder])["dispersity"]) == {"mono"}
+    (folder / "sweep.json").write_text('{"cell": {"kind": "plane_shear", "gravity": "slope"}}')
+    with pytest.raises(InputError, match="gravity or slope sweep"):
+        collapse_points([folder])
