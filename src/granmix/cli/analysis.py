@@ -120,12 +120,12 @@ def _show_collapse(collapse: dict | None) -> None:
         return
     typer.echo("collapse: scatter about the paper's cubics, eq. (34) ln(mu Theta^1/6) and "
                "eq. (35) ln(mu Theta^1/6 / phi^2)")
-    typer.echo(f"{'geometry':<13}{'sizes':<6}{'law':<11}{'n':>6}{'rms ln':>9}{'in 5 %':>8}"
+    typer.echo(f"{'geometry':<13}{'sizes':<8}{'law':<11}{'n':>6}{'rms ln':>9}{'in 5 %':>8}"
                f"{'in 15 %':>9}")
     for r in collapse["rows"]:
         if not r["n"]:
             continue
-        typer.echo(f"{r['geometry']:<13}{r['dispersity']:<6}{r['law']:<11}{r['n']:>6}"
+        typer.echo(f"{r['geometry']:<13}{r['dispersity']:<8}{r['law']:<11}{r['n']:>6}"
                    f"{r['rms_ln']:>9.3f}{r['within_5pct']:>8.0%}{r['within_15pct']:>9.0%}")
     if collapse["left_out_flagged"]:
         typer.echo(f"collapse: {collapse['left_out_flagged']} points of runs with warnings "
