@@ -1,8 +1,8 @@
 """One LAMMPS job, run as ``[mpiexec -n R] python _lammps_worker.py job.json``.
 
 The job file (JSON) holds ``commands`` (LAMMPS input lines run once, the set-up), ``runs`` (a list
-of ``{"label", "steps", "pre"}``: each is one ``run`` command timed on its own, after the
-commands in ``pre``), optional ``cmdargs``
+of ``{"label", "steps", "pre", "report"}``: each is one ``run`` command timed on its own, after
+the commands in ``pre``; its own ``report`` replaces the job's), optional ``cmdargs``
 (e.g. ``["-sf", "omp", "-pk", "omp", "2"]``), ``log`` (LAMMPS log file) and ``result`` (JSON
 written by rank 0: per run, wall seconds around ``run`` and the equal-style variables named in
 ``report``, evaluated after the run). Kept free of granmix so it runs under any Python that has
@@ -37,7 +37,8 @@ def main(job_path: str) -> None:
         t0 = time.perf_counter()
         lmp.command(f"run {int(run['steps'])}")
         wall = time.perf_counter() - t0
-        values = {name: lmp.extract_variable(name) for name in job.get("report", [])}
+        values = {name: lmp.extract_variable(name)
+                  for name in run.get("report", job.get("report", []))}
         out["runs"].append({"label": run["label"], "steps": int(run["steps"]), "wall_s": wall,
                             **values})
     for line in job.get("after", []):

@@ -1,7 +1,7 @@
 """shear-LE side by side: granmix (1 and 2 numba threads) against LAMMPS (1 and 2 MPI ranks).
 
-    .venv/bin/python benchmarks/vs_lammps.py --quick     # N = 4000 only, a few minutes
-    .venv/bin/python benchmarks/vs_lammps.py             # 500, 4000, 32000 and dense (phi 0.585)
+    .venv/bin/python benchmarks/vs_lammps.py --quick     # N = 4000 and poly, ~10 minutes
+    .venv/bin/python benchmarks/vs_lammps.py             # 500, 4000, 32000, dense (phi 0.585), poly
 
 Same problem in both engines (:class:`granmix.campaign.bench.ShearLE`), same initial state (a
 LAMMPS data file read by both), same Verlet skin (0.1 d, granmix's default; LAMMPS was as fast
@@ -18,10 +18,18 @@ Dense: ``benchmarks/data/shear-le-4000-phi0.585.data``, the shared state compres
 phi = 0.585 and sheared 1 strain unit by LAMMPS (``_lammps_shear.dense_state``). Missing files are
 rebuilt.
 
+Poly: a 2-5 mm mixture, 50/50 by volume, 4007 grains at the same phi, I and P (D43 = 3.5 mm),
+granmix's mixture law (one k_n = 1e4 P D43, per-pair m* damping, dt = t_c / 50 of two small
+grains, skin 0.1 d_min), LAMMPS ``pair granular`` with per-pair restitution and ``neighbor
+multi`` + ``comm_modify mode multi`` (``_poly_shear``); state
+``benchmarks/data/shear-le-poly-4000.data`` (rebuilt when missing). Its contact pressure and Z
+are averaged over an untimed run after the timed ones, in both engines.
+
 Rates are N x steps / wall of the fastest of ``--repeats`` timed runs (the machine is shared:
 slower repeats are other people's load). Z is counted the same way for both engines from the
-final state (``granmix.campaign.bench.contact_number``). The last line reads
-``ratio granmix/lammps N=4000 cores=2: <float>``.
+final state (``granmix.campaign.bench.contact_number``). The polydisperse ratios come just
+before the last line, as ``ratio granmix/lammps poly cores=1: <float>`` (and cores=2). The last
+line reads ``ratio granmix/lammps N=4000 cores=2: <float>``.
 """
 
 from __future__ import annotations
@@ -39,6 +47,14 @@ sys.path.insert(0, str(HERE))
 
 from _lammps_env import lammps_status  # noqa: E402
 from _lammps_shear import base_commands, dense_state, run_job, small_state  # noqa: E402
+from _poly_shear import (  # noqa: E402
+    PolyShearLE,
+    lammps_commands,
+    lammps_sample_run,
+    make_poly_simulation,
+    poly_state,
+    sample_granmix,
+)
 from granmix.campaign.bench import (  # noqa: E402
     ShearLE,
     contact_number,
@@ -53,6 +69,9 @@ from granmix.setup.lammps_data import read_lammps_data, write_lammps_data  # noq
 DATA = HERE / "data"
 RESULTS = HERE / "results"
 SKIN_D = 0.1  # Verlet skin / d for both engines
+POLY = PolyShearLE()
+POLY_SAMPLE_STEPS = 10_000  # untimed steps over which P and Z are averaged (poly)
+POLY_NEWTON = "off"  # LAMMPS poly: as fast as newton on here (see SUMMARY.md)
 
 
 def state_file(case: str, problem: ShearLE, tmp: Path) -> Path:
@@ -69,6 +88,11 @@ def state_file(case: str, problem: ShearLE, tmp: Path) -> Path:
             DATA.mkdir(exist_ok=True)
             small_state(problem, path, 500)
         return path
+    if case == "poly":
+        path = DATA / "shear-le-poly-4000.data"
+        if not path.exists():
+            poly_state(POLY, path)
+        return path
     if case == "dense":
         path = DATA / "shear-le-4000-phi0.585.data"
         if not path.exists():
@@ -80,34 +104,59 @@ def state_file(case: str, problem: ShearLE, tmp: Path) -> Path:
 
 
 def time_lammps(path: Path, problem: ShearLE, *, ranks: int, steps: int, repeats: int,
-                warmup: int, tmp: Path, omp_threads: int = 0, budget_s: float = 1e9) -> dict:
+                warmup: int, tmp: Path, omp_threads: int = 0, budget_s: float = 1e9,
+                commands: list[str] | None = None, sample: dict | None = None) -> dict:
     """LAMMPS on shear-LE from ``path``: ``warmup`` untimed steps then ``repeats`` x ``steps``
-    (``timer timeout budget_s`` ends them early, on every rank at once)."""
+    (``timer timeout budget_s`` ends them early, on every rank at once). ``commands``: another
+    set-up (default: ``base_commands`` of ``problem``); ``sample``: an untimed run after the
+    timed ones whose ``Pmean`` and ``Zmean`` are reported
+    (:func:`_poly_shear.lammps_sample_run`)."""
     final = tmp / f"lammps-final-{ranks}-{omp_threads}.data"
     timeout = [f"timer timeout {int(math.ceil(budget_s))} every 100"]
     runs = [{"label": "warmup", "steps": warmup}] + [
         {"label": f"timed{k}", "steps": steps, "pre": timeout if k == 0 else []}
-        for k in range(repeats)]
-    res = run_job(base_commands(problem, path, skin=SKIN_D * problem.diameter, newton="off"),
-                  runs, ranks=ranks, omp_threads=omp_threads,
+        for k in range(repeats)] + ([sample] if sample else [])
+    if commands is None:
+        commands = base_commands(problem, path, skin=SKIN_D * problem.diameter, newton="off")
+    res = run_job(commands, runs, ranks=ranks, omp_threads=omp_threads,
+                  report=("Z",),
                   after=["timer timeout off", f"write_data {final} nocoeff"])
     n = res["natoms"]
-    timed = [(t, k) for t, k in res["loop_s"][1:] if k > 0]
+    timed = [(t, k) for t, k in res["loop_s"][1:1 + repeats] if k > 0]
     data = read_lammps_data(final)
-    return {
+    out = {
         "engine": "lammps" + ("-omp" if omp_threads else ""), "n": n, "ranks": ranks,
         "threads": omp_threads or ranks, "steps": [k for _, k in timed],
         "wall_s": [t for t, _ in timed], "rate": max(n * k / t for t, k in timed),
         "phi": data.volume_fraction,
         "Z": contact_number(data.position, data.radius, data.lo, data.hi, data.tilt[0]),
         "Z_engine": res["runs"][-1]["Z"], "breakdown_percent": res["breakdown"],
-        "neighbor_builds": res["neighbor_builds"][1:], "setup_s": res["setup_s"],
+        "neighbor_builds": res["neighbor_builds"][1:1 + repeats], "setup_s": res["setup_s"],
     }
+    if sample:
+        last = res["runs"][-1]
+        out.update(P_mean=last["Pmean"], Z_mean=last["Zmean"], sample_steps=last["steps"])
+    return out
+
+
+def time_case(case: str, path: Path, data, problem: ShearLE, *, cores: int, tmp: Path,
+              timing: dict) -> tuple[dict, dict]:
+    """(granmix, LAMMPS) results of one case on ``cores`` threads / MPI ranks."""
+    if case != "poly":
+        g = time_engine(data, problem, threads=cores, skin=SKIN_D * problem.diameter, **timing)
+        return g, time_lammps(path, problem, ranks=cores, tmp=tmp, **timing)
+    g = time_engine(data, POLY, threads=cores, skin=POLY.skin, make=make_poly_simulation,
+                    **timing)
+    g.update(sample_granmix(data, POLY, steps=POLY_SAMPLE_STEPS))
+    lmp = time_lammps(path, problem, ranks=cores, tmp=tmp,
+                      commands=lammps_commands(POLY, path, newton=POLY_NEWTON),
+                      sample=lammps_sample_run(POLY_SAMPLE_STEPS), **timing)
+    return g, lmp
 
 
 def main(argv=None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="N = 4000 only")
+    parser.add_argument("--quick", action="store_true", help="N = 4000 and poly only")
     parser.add_argument("--steps", type=int, default=None,
                         help="timed steps per repeat (default: 2e7 / N, at least 1000)")
     parser.add_argument("--repeats", type=int, default=6, help="timed repeats per round")
@@ -117,7 +166,8 @@ def main(argv=None) -> float:
                         help="seconds per engine, core count and round (default 25, full 40)")
     parser.add_argument("--warmup", type=int, default=1000)
     parser.add_argument("--cases", nargs="*", default=None,
-                        help="subset of 500 4000 32000 dense (default: all; --quick: 4000)")
+                        help="subset of 500 4000 32000 dense poly (default: all; --quick: "
+                             "4000 poly)")
     parser.add_argument("--omp", action="store_true", help="also LAMMPS with 2 OpenMP threads")
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
@@ -125,7 +175,8 @@ def main(argv=None) -> float:
     if not ok:
         raise SystemExit(f"LAMMPS unavailable: {why}")
     problem = ShearLE()
-    cases = args.cases or (["4000"] if args.quick else ["500", "4000", "32000", "dense"])
+    cases = args.cases or (["4000", "poly"] if args.quick
+                           else ["500", "4000", "32000", "dense", "poly"])
     machine = machine_info()
     print(f"# {why}; {machine['cpu']}, {machine['cores']} cores, load {machine['loadavg']}",
           flush=True)
@@ -141,14 +192,13 @@ def main(argv=None) -> float:
                       "budget_s": budget}
             for rnd in range(args.rounds):
                 for cores in (1, 2):
-                    g = time_engine(data, problem, threads=cores,
-                                    skin=SKIN_D * problem.diameter, **timing)
-                    lmp = time_lammps(path, problem, ranks=cores, tmp=tmp, **timing)
+                    g, lmp = time_case(case, path, data, problem, cores=cores, tmp=tmp,
+                                       timing=timing)
                     for r in (g, lmp):
                         r.update(case=case, cores=cores, round=rnd)
                         results.append(r)
                         print(_line(r), flush=True)
-            if args.omp:
+            if args.omp and case != "poly":
                 r = time_lammps(path, problem, ranks=1, omp_threads=2, tmp=tmp, **timing)
                 r.update(case=case, cores=2, round=0)
                 results.append(r)
@@ -166,6 +216,10 @@ def main(argv=None) -> float:
     Console(width=120).print(results_table(list(best.values())))
     for (case, cores), ratio in sorted(ratios.items()):
         print(f"ratio granmix/lammps case={case} cores={cores}: {ratio:.3f}")
+    print(f"# load average at the end: {machine['loadavg_end']}")
+    if "poly" in cases:
+        for line in _poly_summary(results, ratios):
+            print(line)
     ratio = ratios.get(("4000", 2), float("nan"))
     print(f"ratio granmix/lammps N=4000 cores=2: {ratio:.3f}")
     return ratio
@@ -181,9 +235,26 @@ def _line(r: dict) -> str:
     else:
         extra = " ".join(f"{k}={v:.0f}%" for k, v in r["breakdown_percent"].items())
         extra += f" nbuilds={r['neighbor_builds']}"
+    if "P_mean" in r:
+        extra += f" P_contact={r['P_mean']:.1f}Pa Z_mean={r['Z_mean']:.3f}"
     return (f"{r['engine']:<10} case={r['case']:<5} N={r['n']:<6} cores={r['cores']} "
             f"round={r.get('round', 0)} "
             f"rate={r['rate']:.3e} particle-steps/s Z={r['Z']:.2f} {extra}")
+
+
+def _poly_summary(results: list[dict], ratios: dict) -> list[str]:
+    """The poly case's check (mean contact pressure and Z of both engines, each averaged over
+    every sampling run) and its two ratio lines."""
+    lines = []
+    for engine in ("granmix", "lammps"):
+        rows = [r for r in results if r["case"] == "poly" and r["engine"] == engine]
+        if rows:
+            p = sum(r["P_mean"] for r in rows) / len(rows)
+            z = sum(r["Z_mean"] for r in rows) / len(rows)
+            lines.append(f"# poly {engine}: contact pressure {p:.1f} Pa, Z {z:.3f} "
+                         f"(mean of {len(rows)} sampling runs of {rows[0]['sample_steps']} steps)")
+    return lines + [f"ratio granmix/lammps poly cores={cores}: "
+                    f"{ratios.get(('poly', cores), float('nan')):.3f}" for cores in (1, 2)]
 
 
 def _ratios(results: list[dict]) -> dict:
@@ -207,13 +278,17 @@ def _save(out: Path, quick: bool, problem, machine, version, results, ratios):
            "lammps": version, "machine": machine,
            "problem": {**asdict(problem), "dt": problem.dt, "shear_rate": problem.shear_rate,
                        "skin_over_d": SKIN_D},
+           "poly_problem": {**asdict(POLY), "counts": POLY.counts, "D43": POLY.d43,
+                            "k_n": POLY.k_n, "dt": POLY.dt, "shear_rate": POLY.shear_rate,
+                            "skin": POLY.skin, "lammps_newton": POLY_NEWTON,
+                            "sample_steps": POLY_SAMPLE_STEPS},
            "results": results,
            "ratios": {f"case={c} cores={k}": v for (c, k), v in sorted(ratios.items())}}
     (out / f"{name}.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
     lines = [f"# {doc['benchmark']} {doc['date']} {version}",
              f"# machine: {machine}"] + [_line(r) for r in results] + [
         f"ratio granmix/lammps case={c} cores={k}: {v:.3f}" for (c, k), v in
-        sorted(ratios.items())]
+        sorted(ratios.items())] + [f"# load average at the end: {machine['loadavg_end']}"]
     (out / f"{name}.txt").write_text("\n".join(lines) + "\n")
 
 

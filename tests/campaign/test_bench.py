@@ -85,6 +85,25 @@ def test_random_state_has_no_overlap_and_the_shear_profile():
                                p.shear_rate, rtol=1e-12)
 
 
+def test_random_state_of_two_sizes_relaxes_each_pair_to_its_own_contact_distance():
+    p = ShearLE()
+    d = np.repeat([2e-3, 5e-3], [240, 16])
+    s = random_state(len(d), p, seed=7, diameter=d)
+    assert s.volume_fraction == pytest.approx(p.phi, rel=1e-12)
+    np.testing.assert_array_equal(s.types, np.repeat([1, 2], [240, 16]))
+    assert s.n_types == 2
+    # every pair is apart by at least (r_i + r_j) - 1e-3 d_min, small-large pairs included
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(s.position, boxsize=s.lengths).query_pairs(d.max(), output_type="ndarray")
+    delta = s.position[pairs[:, 0]] - s.position[pairs[:, 1]]
+    delta -= np.round(delta / s.lengths) * s.lengths
+    gap = np.linalg.norm(delta, axis=1) - 0.5 * (d[pairs[:, 0]] + d[pairs[:, 1]])
+    assert gap.min() > -1e-3 * d.min()
+    with pytest.raises(InputError, match="bench.diameter"):
+        random_state(3, p, diameter=[1e-3, 2e-3])
+
+
 def test_compression_reaches_phi_and_keeps_the_strain():
     s = random_state(200, seed=4)
     s = LammpsData(**{**s.__dict__, "tilt": np.array([0.3 * s.lengths[0], 0.0, 0.0])})

@@ -190,26 +190,35 @@ def compressed(data: LammpsData, phi: float) -> LammpsData:
 
 
 def random_state(n: int, problem: ShearLE = ShearLE(), seed: int = 0,
-                 max_overlap: float = 1e-3) -> LammpsData:
+                 max_overlap: float = 1e-3, diameter: np.ndarray | None = None) -> LammpsData:
     """``n`` grains placed at random in a cube at the problem's phi, overlaps relaxed by
     repeated pair separation (a soft-sphere energy descent, KDTree pairs) until every overlap is
-    below ``max_overlap * d``; shear profile vx = gammadot (y - L/2). Not yet sheared: run it for
-    a strain unit or two before timing."""
+    below ``max_overlap * d_min``; shear profile vx = gammadot (y - L/2). Not yet sheared: run
+    it for a strain unit or two before timing.
+
+    ``diameter``: (n,) grain diameters [m] (default: every grain ``problem.diameter``); the
+    atom type of a grain is 1 + the rank of its diameter among the distinct ones.
+    """
     from scipy.spatial import cKDTree
 
-    d = problem.diameter
-    length = (n * math.pi * d**3 / 6.0 / problem.phi) ** (1.0 / 3.0)
+    d = np.full(n, problem.diameter) if diameter is None else np.asarray(diameter, float)
+    if d.shape != (n,) or not np.all(d > 0):
+        raise InputError("bench.diameter", d.shape, f"({n},) diameters > 0 m")
+    solid = (n * math.pi * problem.diameter**3 / 6.0 if diameter is None
+             else float(np.sum(math.pi * d**3 / 6.0)))
+    length = (solid / problem.phi) ** (1.0 / 3.0)
     rng = np.random.default_rng(seed)
     pos = rng.random((n, 3)) * length
     for _ in range(10_000):
-        pairs = cKDTree(pos, boxsize=length).query_pairs(d, output_type="ndarray")
+        pairs = cKDTree(pos, boxsize=length).query_pairs(d.max(), output_type="ndarray")
         delta = pos[pairs[:, 1]] - pos[pairs[:, 0]]
         delta -= np.round(delta / length) * length
         dist = np.sqrt(np.einsum("ij,ij->i", delta, delta))
-        overlap = d - dist
-        if len(overlap) == 0 or overlap.max() < max_overlap * d:
+        overlap = 0.5 * (d[pairs[:, 0]] + d[pairs[:, 1]]) - dist
+        if len(overlap) == 0 or overlap.max() < max_overlap * d.min():
             break
-        push = (0.5 * overlap / np.maximum(dist, 1e-12 * d))[:, None] * delta
+        overlap = np.maximum(overlap, 0.0)  # pairs of small grains found within d_max
+        push = (0.5 * overlap / np.maximum(dist, 1e-12 * d.min()))[:, None] * delta
         move = np.zeros_like(pos)
         np.add.at(move, pairs[:, 1], push)
         np.add.at(move, pairs[:, 0], -push)
@@ -218,11 +227,12 @@ def random_state(n: int, problem: ShearLE = ShearLE(), seed: int = 0,
         raise InputError("bench.random_state", n, f"a packing that relaxes at phi={problem.phi}")
     vel = np.zeros((n, 3))
     vel[:, 0] = problem.shear_rate * (pos[:, 1] - 0.5 * length)
-    ones = np.ones(n)
-    return LammpsData(ids=np.arange(1, n + 1), types=ones.astype(np.int32),
-                      diameter=d * ones, density=problem.density * ones, position=pos,
+    types = np.searchsorted(np.unique(d), d).astype(np.int32) + 1
+    return LammpsData(ids=np.arange(1, n + 1), types=types,
+                      diameter=d, density=problem.density * np.ones(n), position=pos,
                       image=np.zeros((n, 3), np.int64), velocity=vel, omega=np.zeros((n, 3)),
                       lo=np.zeros(3), hi=np.full(3, length), tilt=np.zeros(3),
+                      n_types=int(types.max()),
                       comment=f"granmix random state n={n} seed={seed} phi={problem.phi}")
 
 

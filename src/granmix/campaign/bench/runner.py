@@ -84,16 +84,18 @@ def _copy_boundary(boundary):
 def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int = 1,
                 steps: int = 10_000, repeats: int = 3, warmup: int = 1000,
                 integrator: str = "euler", skin: float | None = None,
-                budget_s: float = math.inf) -> dict:
+                budget_s: float = math.inf, make=make_simulation) -> dict:
     """Time granmix on shear-LE from ``data``: ``warmup`` steps (compilation, first lists),
     then ``repeats`` runs of ``steps`` steps (fewer, but at least two, once ``budget_s`` seconds
     are spent). The rate is N x steps / wall of the fastest repeat (the others carry the noise
-    of a shared machine); also Z, memory and where the time goes."""
+    of a shared machine); also Z, memory and where the time goes. ``make(data, problem,
+    threads=, integrator=, skin=)`` builds the Simulation (another problem, e.g. a mixture,
+    brings its own)."""
     import time
     import tracemalloc
 
     t0 = time.perf_counter()
-    sim = make_simulation(data, problem, threads=threads, integrator=integrator, skin=skin)
+    sim = make(data, problem, threads=threads, integrator=integrator, skin=skin)
     sim.run(warmup)
     setup_s = time.perf_counter() - t0
     for key in sim.timings:
