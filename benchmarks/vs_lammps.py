@@ -71,7 +71,7 @@ RESULTS = HERE / "results"
 SKIN_D = 0.1  # Verlet skin / d for both engines
 POLY = PolyShearLE()
 POLY_SAMPLE_STEPS = 10_000  # untimed steps over which P and Z are averaged (poly)
-POLY_NEWTON = "off"  # LAMMPS poly: as fast as newton on here (see SUMMARY.md)
+POLY_NEWTON = "off"  # LAMMPS poly: not slower than newton on at 1 rank here (SUMMARY.md)
 
 
 def state_file(case: str, problem: ShearLE, tmp: Path) -> Path:
