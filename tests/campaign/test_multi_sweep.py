@@ -74,6 +74,15 @@ def _group_alive(pgid: int) -> bool:
     return True
 
 
+def _group_ends(pgid: int, bound: float = 60.0) -> bool:
+    """Whether every process of the group is gone within ``bound`` seconds (the pool's
+    resource tracker leaves just after its parent: a bound, not a timing claim)."""
+    deadline = time.monotonic() + bound
+    while _group_alive(pgid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return not _group_alive(pgid)
+
+
 def test_killed_campaign_resumes_exactly_the_missing_jobs(tiny_campaign, tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
@@ -87,10 +96,7 @@ def test_killed_campaign_resumes_exactly_the_missing_jobs(tiny_campaign, tmp_pat
         # SIGTERM) must not outlive it.
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        deadline = time.monotonic() + 60
-        while _group_alive(proc.pid) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not _group_alive(proc.pid), "a worker outlived the killed campaign"
+        assert _group_ends(proc.pid), "a worker outlived the killed campaign"
     finally:
         if _group_alive(proc.pid):
             os.killpg(proc.pid, signal.SIGKILL)
@@ -187,3 +193,36 @@ def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
     mono = apply_profile(load_sweep_config(PAPER / "1a_density_1050.toml"), "reduced")[0]
     bi = apply_profile(load_sweep_config(PAPER / "2a_bidisperse_2-5mm.toml"), "reduced")[0]
     assert (mono.run_configs()[0][1].cell.length_x > bi.run_configs()[0][1].cell.length_x)
+
+
+def test_sigterm_stops_a_campaign_cleanly_and_it_resumes(tiny_campaign, tmp_path):
+    """SIGTERM to the campaign's process: the running job checkpoints, none starts, the exit
+    code is 143 with the resume command last, no worker is left; the rerun completes."""
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
+           "sys.exit(main(sys.argv[1:]))", "campaign", str(tiny_campaign), "--out", str(out),
+           "--profile", "quick", "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300  # the first job has started: a bound
+        while not list(out.glob("sweeps/*/runs/*/run.log")) and time.monotonic() < deadline:
+            assert proc.poll() is None
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=300)  # a bound, not a timing claim
+        assert proc.returncode == 143, err
+        assert err.strip().splitlines()[-1].startswith("continue with: granmix campaign")
+        assert _group_ends(proc.pid), "a worker outlived the stopped campaign"
+    finally:
+        if _group_alive(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    record = json.loads((out / "campaign_status.json").read_text())
+    assert record["interrupted"] and record["complete"] < 4
+    assert record["complete"] + len(record["interrupted"]) == 4
+    assert not (out / ".stop").exists()
+    table = run_campaign(tiny_campaign, out, profile="quick", workers=1, quiet=True)
+    assert len(table) == 4 and table["mu"].notna().all()
+    again = json.loads((out / "campaign_status.json").read_text())
+    assert set(again["ran"]) == set(record["interrupted"])

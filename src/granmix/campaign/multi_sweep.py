@@ -27,9 +27,18 @@ import pandas as pd
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from granmix.campaign.chain import JobQueue
+from granmix.campaign.interrupt import STOP_FILE, ParentSignals, StopRequest, SweepInterrupted
 from granmix.campaign.jobs import execute_job, results_row
 from granmix.campaign.profiles import apply_profile, profile_includes
-from granmix.campaign.sweep import job_arguments, local_executor, plan, write_results
+from granmix.campaign.sweep import (
+    POLL_SECONDS,
+    job_arguments,
+    kill_workers,
+    local_executor,
+    plan,
+    stop_message,
+    write_results,
+)
 from granmix.config.mixture import read_toml
 from granmix.config.sweep import SweepConfig
 from granmix.core.errors import GranmixError, InputError
@@ -56,10 +65,13 @@ def load_campaign(folder) -> list[tuple[str, SweepConfig]]:
 
 
 def run_campaign_job(job_dir: str, config: dict, label: str, profile: dict,
-                     chained: bool = False, start_from: str | None = None) -> dict:
+                     stop_file: str | None = None, chained: bool = False,
+                     start_from: str | None = None) -> dict:
     """One job of a campaign (executed in a worker): the sweep's job, then its profile echo."""
-    row = execute_job(job_dir, config, label, chained=chained, start_from=start_from)
-    atomic_write_json(Path(job_dir) / PROFILE_FILE, profile)
+    row = execute_job(job_dir, config, label, 1, stop_file, chained=chained,
+                      start_from=start_from)
+    if "interrupted" not in row:  # a stopped job may have no folder yet
+        atomic_write_json(Path(job_dir) / PROFILE_FILE, profile)
     return row
 
 
@@ -120,71 +132,107 @@ def run_campaign(folder, out, *, profile: str = "paper", workers: int | None = N
     skipped = sorted(f"{stem}/{name}" for stem, name in rows)
     todo = [j for j in jobs if j[4] != "complete"]
     n_slots = workers or os.cpu_count() or 1
-    own = executor is None and bool(todo)
-    pool = local_executor(workers) if own else executor
+    stop = StopRequest(out / STOP_FILE)
+    stop.clear()  # of an earlier session killed before it could remove it
     failures: dict[str, str] = {}
+    interrupted: dict[str, int | None] = {}
     ran: list[str] = []
     start = time.monotonic()
+    at_once = False
 
     def write_tables(stem=None):
         for s in ([stem] if stem else extra):
             write_results(out / SWEEPS / s, [r for (k, _), r in rows.items() if k == s])
         return write_campaign_table(out, [{**extra[k], **r} for (k, _), r in rows.items()])
 
-    try:
-        with Progress(TextColumn("[bold]campaign[/] {task.description}"), BarColumn(),
-                      TextColumn("{task.completed}/{task.total} done"), TimeElapsedColumn(),
-                      TimeRemainingColumn(), disable=quiet) as progress:
-            def describe(pending):
-                running = min(len(pending), n_slots)
-                return f"{running} running, {len(pending) - running} queued, " \
-                       f"{len(failures)} failed"
+    # SIGINT / SIGTERM as for a sweep (granmix.campaign.interrupt): the first makes every
+    # running job checkpoint and return, the second kills the workers at once.
+    with ParentSignals() as signals:
+        own = executor is None and bool(todo)
+        pool = local_executor(workers) if own else executor
+        attempts = {(j[0], j[2].name): 0 for j in todo}
+        job_of = {(j[0], j[2].name): j for j in todo}
+        queue = JobQueue(list(job_of), after, rows)
+        pending = {}
+        try:
+            with Progress(TextColumn("[bold]campaign[/] {task.description}"), BarColumn(),
+                          TextColumn("{task.completed}/{task.total} done"),
+                          TimeElapsedColumn(), TimeRemainingColumn(),
+                          disable=quiet) as progress:
+                def describe(pending):
+                    running = min(len(pending), n_slots)
+                    return f"{running} running, {len(pending) - running} queued, " \
+                           f"{len(failures)} failed"
 
-            attempts = {(j[0], j[2].name): 0 for j in todo}
-            job_of = {(j[0], j[2].name): j for j in todo}
-            queue = JobQueue(list(job_of), after, rows)
-            pending = {}
+                def submit(job):
+                    return pool.submit(run_campaign_job, str(job[2]), job[3], job[1], job[5],
+                                       str(stop.path), *chain_args[(job[0], job[2].name)])
 
-            def submit(job):
-                return pool.submit(run_campaign_job, str(job[2]), job[3], job[1], job[5],
-                                   *chain_args[(job[0], job[2].name)])
+                def submit_ready():
+                    for key in queue.ready():
+                        pending[submit(job_of[key])] = job_of[key]
 
-            def submit_ready():
-                for key in queue.ready():
-                    pending[submit(job_of[key])] = job_of[key]
-
-            submit_ready()
-            task = progress.add_task(describe(pending), total=len(jobs), completed=len(rows))
-            while pending:
-                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-                for fut in done:
-                    job = pending.pop(fut)
-                    stem, label, path, cfg, _, echo = job
-                    key = (stem, path.name)
-                    try:
-                        rows[key] = fut.result()
-                    except Exception as exc:  # a dead worker or a failed run: retry it
-                        attempts[key] += 1
-                        if attempts[key] <= max_retries:
-                            pending[submit(job)] = job
-                        else:
-                            failures[f"{stem}/{path.name}"] = f"{type(exc).__name__}: {exc}"
-                            for later in queue.failed(key):
-                                failures[f"{later[0]}/{later[1]}"] = \
-                                    f"not run: it starts from {path.name}"
-                        continue
-                    ran.append(f"{stem}/{path.name}")
-                    write_tables(stem)
-                    queue.finished(key)
-                    submit_ready()
-                progress.update(task, completed=len(rows), description=describe(pending))
-    finally:
-        if own:
-            pool.shutdown(wait=True, cancel_futures=True)
+                submit_ready()
+                task = progress.add_task(describe(pending), total=len(jobs),
+                                         completed=len(rows))
+                while pending:
+                    done, _ = wait(list(pending), timeout=POLL_SECONDS,
+                                   return_when=FIRST_COMPLETED)
+                    if signals.signum is not None and stop() is None:
+                        stop.request(signals.signum)
+                        for fut in list(pending):
+                            if fut.cancel():
+                                job = pending.pop(fut)
+                                interrupted[f"{job[0]}/{job[2].name}"] = None
+                    for fut in done:
+                        if fut not in pending:
+                            continue
+                        job = pending.pop(fut)
+                        stem, label, path, cfg, _, echo = job
+                        key = (stem, path.name)
+                        try:
+                            row = fut.result()
+                        except Exception as exc:  # a dead worker or a failed run: retry it
+                            attempts[key] += 1
+                            if attempts[key] <= max_retries and stop() is None:
+                                pending[submit(job)] = job
+                            else:
+                                failures[f"{stem}/{path.name}"] = \
+                                    f"{type(exc).__name__}: {exc}"
+                                for later in queue.failed(key):
+                                    failures[f"{later[0]}/{later[1]}"] = \
+                                        f"not run: it starts from {path.name}"
+                            continue
+                        if "interrupted" in row:
+                            interrupted[f"{stem}/{path.name}"] = row.get("step")
+                            continue
+                        rows[key] = row
+                        ran.append(f"{stem}/{path.name}")
+                        write_tables(stem)
+                        queue.finished(key)
+                        if stop() is None:
+                            submit_ready()
+                    progress.update(task, completed=len(rows), description=describe(pending))
+        except KeyboardInterrupt:  # a second signal: stop at once
+            at_once = True
+            if own:
+                kill_workers(pool)
+            interrupted.update({f"{j[0]}/{j[2].name}": None for j in pending.values()})
+        finally:
+            if own:
+                pool.shutdown(wait=not at_once, cancel_futures=True)
+        if signals.signum is not None:  # chained jobs a stop kept from starting
+            interrupted.update({f"{k[0]}/{k[1]}": None for k in queue.waiting
+                                if f"{k[0]}/{k[1]}" not in failures})
+    stop.clear()
     table = write_tables()
     atomic_write_json(out / "campaign_status.json", {
         "profile": profile, "complete": len(rows), "total": len(jobs), "ran": sorted(ran),
-        "skipped": skipped, "failed": failures, "wall_seconds": time.monotonic() - start})
+        "skipped": skipped, "failed": failures, "wall_seconds": time.monotonic() - start,
+        "interrupted": interrupted if signals.signum is not None else {}})
+    if signals.signum is not None:
+        raise SweepInterrupted(signals.signum, stop_message(signals.signum, interrupted,
+                                                            at_once), at_once=at_once)
     if failures:
         lines = [f"{name}: {why}" for name, why in failures.items()]
         raise GranmixError("campaign: these runs failed (rerun the same command to retry "

@@ -70,7 +70,7 @@ def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
     return pool
 
 
-def _kill_workers(pool: ProcessPoolExecutor) -> None:
+def kill_workers(pool: ProcessPoolExecutor) -> None:
     """Second signal: kill the pool's worker processes and reap them (``_processes`` is the
     pool's own table of them: the only handle ProcessPoolExecutor has)."""
     procs = list(getattr(pool, "_processes", {}).values())
@@ -116,7 +116,7 @@ def stale_folders(out_dir: Path, jobs) -> list[str]:
         if runs.is_dir() else []
 
 
-def _stop_message(signum: int, interrupted: dict[str, int | None], at_once: bool) -> str:
+def stop_message(signum: int, interrupted: dict[str, int | None], at_once: bool) -> str:
     import signal
 
     name = signal.Signals(signum).name
@@ -238,7 +238,7 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
         except KeyboardInterrupt:  # a second signal: stop at once
             at_once = True
             if own:
-                _kill_workers(pool)
+                kill_workers(pool)
             interrupted.update({p.name: None for p, _, _ in pending.values()
                                 if p.name not in interrupted})
         finally:
@@ -256,7 +256,7 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
     progress.log(f"sweep ended after {wall:.1f} s: {len(rows)}/{len(jobs)} complete, "
                  f"{len(failures)} failed, {len(interrupted)} interrupted")
     if signals.signum is not None:
-        message = _stop_message(signals.signum, interrupted, at_once)
+        message = stop_message(signals.signum, interrupted, at_once)
         progress.log(message.replace("\n", " |"))
         raise SweepInterrupted(signals.signum, message, at_once=at_once)
     if failures:

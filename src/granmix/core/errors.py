@@ -10,6 +10,21 @@ from __future__ import annotations
 class GranmixError(Exception):
     """Base class of the errors granmix raises on purpose (the CLI prints them as one line)."""
 
+    def __reduce__(self):
+        # A pool worker's error travels to its parent pickled. The default rebuilds it by
+        # calling __init__ with the message alone, which subclasses with other arguments
+        # (InputError's field, value, allowed) refuse: the unpickling fails and the whole pool
+        # is reported broken. Rebuild from the message and the attributes instead.
+        return (_rebuilt_error, (type(self), self.args, dict(self.__dict__)))
+
+
+def _rebuilt_error(cls, args, state):
+    """An error of class ``cls`` with its ``args`` and attributes, without calling __init__."""
+    error = cls.__new__(cls, *args)
+    error.args = args
+    error.__dict__.update(state)
+    return error
+
 
 class InputError(GranmixError, ValueError):
     """Bad user input: names the field, the value given and what is allowed.
