@@ -107,7 +107,8 @@ def _interrupt(config, out, signum, to_group, wait_for_all=True):
 def _chain(config, out, reference, stops):
     """Stop and resume a 2-job sweep once per entry of ``stops``. Every stop must catch a
     running job; a job may finish between the stop request and its next safe point (a resumed
-    job near its end), so each job is checked against the stops that caught it: its last
+    job near its end), or not have started yet, so each job is checked against the stops that
+    caught it running (a new checkpoint step): its last
     checkpoint step is where run.json says it resumed, its restarts the stops that caught it."""
     last_step: dict[str, int] = {}
     caught: dict[str, int] = {}
@@ -121,8 +122,11 @@ def _chain(config, out, reference, stops):
                  (re.match(r"\s+(\S+): checkpoint at step (\d+)", ln) for ln in lines) if m}
         assert steps, lines
         for job, step in steps.items():
+            # A job the stop found not yet started in this session (its worker still starting)
+            # reports its earlier checkpoint: that stop did not catch it running.
+            if step != last_step.get(job):
+                caught[job] = caught.get(job, 0) + 1
             last_step[job] = step
-            caught[job] = caught.get(job, 0) + 1
         assert not (out / ".stop").exists()
     assert len(last_step) == 2  # each job was stopped mid-run at least once
     done = subprocess.run(CLI + ["sweep", str(config), "--out", str(out), "--workers", "2",
