@@ -121,11 +121,12 @@ def run_campaign(folder, out, *, profile: str = "paper", workers: int | None = N
         extra[stem] = {"sweep": label, "sweep_config": stem, "profile": profile,
                        **mixture_descriptors(mixture)}
         echo = {"profile": profile, "changes": changes}
-        for name, start in sweep.chain_starts().items():
+        starts = sweep.chain_starts()
+        for name, start in starts.items():
             after[(stem, name)] = (stem, start) if start else None
         for path, cfg, status in plan(sweep, sdir):
             jobs.append((stem, label, path, cfg, status, echo))
-            chain_args[(stem, path.name)] = job_arguments(sweep, path)
+            chain_args[(stem, path.name)] = job_arguments(sweep, starts, path)
 
     rows: dict[tuple[str, str], dict] = {
         (stem, p.name): results_row(p) for stem, _, p, _, s, _ in jobs if s == "complete"}

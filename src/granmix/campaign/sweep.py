@@ -100,10 +100,12 @@ def plan(sweep: SweepConfig, out_dir: Path) -> list[tuple[Path, dict, str]]:
     return jobs
 
 
-def job_arguments(sweep: SweepConfig, path: Path) -> tuple[bool, str | None]:
+def job_arguments(sweep: SweepConfig, starts: dict[str, str | None],
+                  path: Path) -> tuple[bool, str | None]:
     """(chained, folder it starts from) of a job of ``sweep``: the last two arguments of
-    :func:`granmix.campaign.jobs.execute_job`."""
-    start = sweep.chain_starts().get(path.name)
+    :func:`granmix.campaign.jobs.execute_job`. ``starts`` is ``sweep.chain_starts()``, built
+    once per sweep (it validates every point's config)."""
+    start = starts.get(path.name)
     return sweep.sweep.chain, (str(path.parent / start) if start else None)
 
 
@@ -184,7 +186,7 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
             def submit(path, cfg):
                 progress.log(f"start {path.name}")
                 return pool.submit(execute_job, str(path), cfg, label, 1, str(stop.path),
-                                   *job_arguments(sweep, path))
+                                   *job_arguments(sweep, starts, path))
 
             pending = {}
 
