@@ -1,4 +1,5 @@
-"""Campaign profiles: ``paper`` runs every sweep config as shipped, ``quick`` shrinks every one
+"""Campaign profiles: ``paper`` runs every sweep config as shipped, ``reduced`` runs the
+reproduction subset in the Lees-Edwards box (``REDUCED_*`` below), ``quick`` shrinks every one
 the same way (docs/campaign.md, "Profiles"):
 
 - state points: at most ``QUICK_POINTS`` of the sweep's inertial numbers or top speeds, evenly
@@ -104,9 +105,10 @@ def profile_includes(profile: str, stem: str) -> bool:
 
 
 def _reduced(sweep: SweepConfig) -> tuple[SweepConfig, dict]:
-    resolved = sweep.run_configs()[0][1].resolved()
-    sizes = {p["diameter_mm"] for p in resolved["mixture"]["phase"] or []}
-    side = REDUCED_BOX if len(sizes) <= 1 else REDUCED_BOX_SIZES
+    first = sweep.run_configs()[0][1]
+    resolved = first.resolved()
+    # One size or several: the mixture's own test (equal diameters within its tolerance).
+    side = REDUCED_BOX if first.mixture.to_mixture().is_single_size else REDUCED_BOX_SIZES
     cell = {"kind": "lees_edwards", "length_x": side, "length_z": side, "bed_height": side}
     base = {**copy.deepcopy(sweep.base), "cell": cell, "protocol": dict(REDUCED_PROTOCOL),
             "sampling": dict(REDUCED_SAMPLING)}
