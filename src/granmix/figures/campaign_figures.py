@@ -40,7 +40,12 @@ from granmix.figures.style import (
     series_of,
 )
 from granmix.materials import Mixture
-from granmix.rheology.calibration_table import FAMILIES, classify, phases_mixture
+from granmix.rheology.calibration_table import (
+    FAMILIES,
+    classify,
+    phases_mixture,
+    sweep_mixtures,
+)
 from granmix.rheology.model import PAPER_LAWS, Laws, RheologyParams, mixture_params
 from granmix.rheology.scaling_fits import PAPER_CUBICS, cubic, scaled_stress_ratio
 
@@ -128,7 +133,7 @@ def write_campaign_figures(table, out_dir, *, laws: Laws | None = None,
     """
     sweeps = classify(table)
     series = {s.label: s for s in series_of(table, label_column="sweep")}
-    mixtures = {s.label: sweep_mixture(table["phases"].iloc[s.rows[0]]) for s in sweeps}
+    mixtures = sweep_mixtures(table, sweeps)
     paper = {k: mixture_params(m, laws=PAPER_LAWS) for k, m in mixtures.items()}
     calibrated = {k: _params(m, laws) for k, m in mixtures.items()}
     p = PAPER_LAWS.scaling_exponent if laws is None else laws.scaling_exponent

@@ -107,6 +107,12 @@ def phases_mixture(label: str, raw) -> Mixture:
                    tuple(float(p["fraction"]) for p in phases))
 
 
+def sweep_mixtures(table, sweeps=None) -> dict[str, Mixture]:
+    """Label -> Mixture of every sweep (``sweeps``: :func:`classify`'s, built if not given)."""
+    sweeps = classify(table) if sweeps is None else sweeps
+    return {s.label: phases_mixture(s.label, table["phases"].iloc[s.rows[0]]) for s in sweeps}
+
+
 def check_table(table) -> None:
     """Refuse a table without the columns, or with the wrong values, that a calibration needs."""
     missing = [c for c in REQUIRED if c not in table.columns]

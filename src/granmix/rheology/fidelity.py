@@ -27,7 +27,7 @@ import numpy as np
 from scipy import stats
 
 from granmix.core.errors import InputError
-from granmix.rheology.calibration_table import classify, phases_mixture
+from granmix.rheology.calibration_table import classify, sweep_mixtures
 from granmix.rheology.fits import FitError, fit_phi_of_I
 from granmix.rheology.model import (
     MONODISPERSE,
@@ -161,11 +161,6 @@ def test_verdicts(doc: dict) -> list[Verdict]:
     return rows
 
 
-def _mixtures(table) -> dict[str, object]:
-    return {s.label: phases_mixture(s.label, table["phases"].iloc[s.rows[0]])
-            for s in classify(table)}
-
-
 def phic_verdicts(table) -> list[Verdict]:
     """phic of every monodisperse friction (each sweep fitted alone, eq. 9) against the paper's
     friction law (eq. 19) at that mu_p: the target |difference| <= PHIC_TOLERANCE."""
@@ -197,7 +192,8 @@ def own_points_verdicts(table, laws: Laws) -> list[Verdict]:
     target |mu_law / mu - 1| <= 5 % and |phi_law - phi| <= 0.005 at every point. Beside it, the
     share of points within two of their own standard errors: misses the points' noise explains
     are not a fault of the laws."""
-    mixtures, families = _mixtures(table), {s.label: s.family for s in classify(table)}
+    sweeps = classify(table)
+    mixtures, families = sweep_mixtures(table, sweeps), {s.label: s.family for s in sweeps}
     by_family: dict[str, list[tuple[float, float, float, float]]] = {}
     for label, mixture in mixtures.items():
         try:
