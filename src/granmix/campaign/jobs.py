@@ -15,7 +15,6 @@ checkpoints.
 
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
 from typing import Literal
@@ -27,19 +26,10 @@ from granmix.campaign.run.checkpoint import FOLDER as CHECKPOINTS
 from granmix.campaign.run.resume import comparable_config
 from granmix.rheology.quality import run_warnings
 from granmix.snapshots import open_snapshots
-from granmix.snapshots.atomic import atomic_write_json
+from granmix.snapshots.atomic import atomic_write_json, read_json_object
 
 JobStatus = Literal["complete", "missing", "corrupt"]
 MEASURES = ("mu", "mu_3d", "tau_over_P", "P", "phi", "I", "Theta", "T", "gammadot")
-
-
-def _read_json(path: Path) -> dict | None:
-    try:
-        with open(path) as fh:
-            data = json.load(fh)
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
 
 
 def job_status(job_dir: Path, config: dict | None = None, chained: bool = False) -> JobStatus:
@@ -48,8 +38,8 @@ def job_status(job_dir: Path, config: dict | None = None, chained: bool = False)
     job_dir = Path(job_dir)
     if not job_dir.exists() or not any(job_dir.iterdir()):
         return "missing"
-    run = _read_json(job_dir / "run.json")
-    summary = _read_json(job_dir / "summary.json")
+    run = read_json_object(job_dir / "run.json")
+    summary = read_json_object(job_dir / "summary.json")
     if run is None or not run.get("complete") or summary is None:
         return "corrupt"
     if config is not None and comparable_config(run.get("config") or {}) != \
@@ -70,8 +60,8 @@ def job_status(job_dir: Path, config: dict | None = None, chained: bool = False)
 
 def results_row(job_dir: Path) -> dict:
     """One row of the results table from a complete job folder."""
-    run = _read_json(job_dir / "run.json") or {}
-    summary = _read_json(job_dir / "summary.json") or {}
+    run = read_json_object(job_dir / "run.json") or {}
+    summary = read_json_object(job_dir / "summary.json") or {}
     row = {"job": job_dir.name}
     for key in ("label", "top_speed", "target_inertial_number", "pressure", "pressure_error",
                 "steady", "steady_time", "particle_steps_per_second", "n_particles",
@@ -88,7 +78,7 @@ def results_row(job_dir: Path) -> dict:
 def resumable(job_dir: Path, config: dict) -> bool:
     """Whether an unfinished job folder holds checkpoints of this config (see
     :func:`granmix.campaign.run.resume.comparable_config`: the cadence may differ)."""
-    stored = _read_json(job_dir / "config.json")
+    stored = read_json_object(job_dir / "config.json")
     return (stored is not None and comparable_config(stored) == comparable_config(config)
             and bool(checkpoint_paths(job_dir / CHECKPOINTS)))
 
@@ -150,7 +140,7 @@ def execute_job(job_dir: str, config: dict, label: str = "", threads: int = 1,
         return {"job": path.name, "interrupted": exc.signum, "step": _checkpoint_step(path)}
     coarse_grain_run(path)
     row = results_row(path)
-    log_run_summary(path / "run.log", _read_json(path / "run.json") or {}, run_warnings(row))
+    log_run_summary(path / "run.log", read_json_object(path / "run.json") or {}, run_warnings(row))
     return row
 
 

@@ -3,7 +3,6 @@ campaign figures beside it (docs/fidelity.md is one, written by ``granmix fideli
 
 from __future__ import annotations
 
-import json
 import os
 from collections import Counter
 from pathlib import Path
@@ -19,7 +18,7 @@ from granmix.rheology.fidelity import (
     paper_over_granmix,
 )
 from granmix.rheology.model import Laws
-from granmix.snapshots.atomic import atomic_write_bytes
+from granmix.snapshots.atomic import atomic_write_bytes, read_json_object
 
 FIGURE_CAPTIONS = {
     "family_monodisperse": "mu(I), phi(I) of the monodisperse sweeps (paper Figs. 2-4)",
@@ -95,12 +94,11 @@ def ratio_table(ratios: list[dict]) -> list[str]:
 
 def _campaign_facts(campaign_dir: Path, table) -> list[str]:
     facts = [f"- runs: {len(table)} in {table['sweep'].nunique()} sweeps"]
-    meta = campaign_dir / "campaign.json"
-    if meta.is_file():
-        facts.append(f"- profile: `{json.loads(meta.read_text()).get('profile')}`")
-    status = campaign_dir / "campaign_status.json"
-    if status.is_file():
-        st = json.loads(status.read_text())
+    meta = read_json_object(campaign_dir / "campaign.json")
+    if meta is not None:
+        facts.append(f"- profile: `{meta.get('profile')}`")
+    st = read_json_object(campaign_dir / "campaign_status.json")
+    if st is not None:
         wall = st.get("wall_seconds")
         if wall is not None:
             facts.append(f"- campaign wall time (this command's session, all workers): "
