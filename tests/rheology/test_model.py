@@ -188,3 +188,15 @@ def test_predict_never_crashes(phases, weights, law, weighting):
     assert np.all(np.isfinite(pred.mu)) and np.all(np.isfinite(pred.phi))
     assert all(math.isfinite(v) for v in pred.params.as_dict().values())
     assert all(math.isfinite(v) for v in pred.mixture.values())
+
+
+def test_inverse_law_round_trips_eq8_and_marks_no_flow_and_no_steady_flow():
+    from granmix.rheology.model import MONODISPERSE, I_of_mu, mu_of_I
+
+    p = MONODISPERSE
+    I = np.geomspace(1e-5, 10.0, 25)
+    assert np.allclose(I_of_mu(mu_of_I(I, p.mu1, p.mu2, p.I0), p.mu1, p.mu2, p.I0), I,
+                       rtol=1e-9)
+    edge = I_of_mu(np.array([p.mu1 - 0.1, p.mu1, p.mu2, p.mu2 + 0.1, np.nan]),
+                   p.mu1, p.mu2, p.I0)
+    assert list(edge[:2]) == [0.0, 0.0] and np.isinf(edge[2:4]).all() and np.isnan(edge[4])

@@ -26,7 +26,13 @@ import numpy as np
 
 from granmix.core.errors import InputError
 from granmix.materials.mixture import Mixture
-from granmix.rheology.model import PARAM_NAMES, RheologyParams, check_params, mixture_params
+from granmix.rheology.model import (
+    PARAM_NAMES,
+    I_of_mu,
+    RheologyParams,
+    check_params,
+    mixture_params,
+)
 
 
 @dataclass(frozen=True)
@@ -71,10 +77,7 @@ class LocalRheology:
         Raises InputError-free: |mu| >= mu2 gives inf (no steady flow; the caller says so).
         """
         p = self.params
-        m = np.abs(np.asarray(mu, float))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            out = np.where(m < p.mu2, p.I0 * (m - p.mu1) / (p.mu2 - m), np.inf)
-        return np.where(m <= p.mu1, 0.0, out)
+        return I_of_mu(np.abs(np.asarray(mu, float)), p.mu1, p.mu2, p.I0)
 
     def solid_fraction(self, I) -> np.ndarray:
         """phi(I) = phic - a I^gamma (eq. 9), or the constant phi [-]."""

@@ -106,6 +106,15 @@ def mu_of_I(I, mu1: float, mu2: float, I0: float):
     return mu1 + (mu2 - mu1) / (1.0 + I0 / I)
 
 
+def I_of_mu(mu, mu1: float, mu2: float, I0: float) -> np.ndarray:
+    """Eq. (8) solved for I: I0 (mu - mu1) / (mu2 - mu) [-] for mu1 < mu < mu2; 0 for
+    mu <= mu1 (no flow), inf for mu >= mu2 (no steady flow), NaN for NaN."""
+    mu = np.asarray(mu, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(mu < mu2, I0 * (mu - mu1) / (mu2 - mu), np.inf)
+    return np.where(np.isnan(mu), np.nan, np.where(mu <= mu1, 0.0, out))
+
+
 def phi_of_I(I, phic: float, a: float, gamma: float):
     """Solid fraction phi(I) = phic - a I^gamma [-] (eq. 9)."""
     I = np.asarray(I, dtype=float)

@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from granmix.core.errors import InputError
+from granmix.rheology.model import I_of_mu
 
 MU_LAW = ("mu1", "mu2", "I0")
 
@@ -42,12 +43,10 @@ def law_of_fit(fit: dict) -> dict:
 
 
 def inertial_number_of_mu(mu, mu1: float, mu2: float, I0: float) -> np.ndarray:
-    """I of mu by the inverted mu(I) law: 0 for mu <= mu1, NaN for mu >= mu2 or mu NaN."""
-    mu = np.asarray(mu, float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        inside = (mu > mu1) & (mu < mu2)
-        out = np.where(inside, I0 * (mu - mu1) / np.where(inside, mu2 - mu, 1.0), np.nan)
-    return np.where(mu <= mu1, 0.0, out)
+    """I of mu by the inverted mu(I) law (:func:`granmix.rheology.model.I_of_mu`): 0 for
+    mu <= mu1, NaN for mu >= mu2 (no local solution) or mu NaN."""
+    I = I_of_mu(mu, mu1, mu2, I0)
+    return np.where(np.isinf(I), np.nan, I)
 
 
 def local_prediction(local: dict, law: dict, *, D43: float, rho_s: float) -> dict:
