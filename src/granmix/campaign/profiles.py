@@ -97,6 +97,10 @@ REDUCED_PROTOCOL = {"compaction_time": 30.0, "ramp_strain": 0.2, "steady_window_
 # A fixed window: sampling to a target error measures every snapshot while running, and on
 # 60 snapshots of 567 grains its blocking test rarely converges, so every run ran to the cap.
 REDUCED_SAMPLING = {"interval_strain": 0.05, "window_strain": 1.0}
+# One size (~380 grains): 3 strain, 60 frames. With 20 frames the point-to-point scatter of phi
+# about a smooth law was 1.5-2.5x the block-averaged errors the points reported (too few frames
+# to estimate them), and the one-size sets are the cheap ones.
+REDUCED_WINDOW_ONE_SIZE = 3.0  # [strain]
 
 
 def profile_includes(profile: str, stem: str) -> bool:
@@ -108,13 +112,17 @@ def _reduced(sweep: SweepConfig) -> tuple[SweepConfig, dict]:
     first = sweep.run_configs()[0][1]
     resolved = first.resolved()
     # One size or several: the mixture's own test (equal diameters within its tolerance).
-    side = REDUCED_BOX if first.mixture.to_mixture().is_single_size else REDUCED_BOX_SIZES
+    one_size = first.mixture.to_mixture().is_single_size
+    side = REDUCED_BOX if one_size else REDUCED_BOX_SIZES
     cell = {"kind": "lees_edwards", "length_x": side, "length_z": side, "bed_height": side}
+    sampling = dict(REDUCED_SAMPLING)
+    if one_size:
+        sampling["window_strain"] = REDUCED_WINDOW_ONE_SIZE
     base = {**copy.deepcopy(sweep.base), "cell": cell, "protocol": dict(REDUCED_PROTOCOL),
-            "sampling": dict(REDUCED_SAMPLING)}
+            "sampling": sampling}
     changes = {"sweep": [sweep.sweep.model_dump(exclude_none=True), {"log_range": REDUCED_I}],
                "cell": [resolved["cell"], cell], "protocol": [resolved["protocol"],
-               REDUCED_PROTOCOL], "sampling": [resolved["sampling"], REDUCED_SAMPLING]}
+               REDUCED_PROTOCOL], "sampling": [resolved["sampling"], sampling]}
     spec = {"log_range": dict(REDUCED_I)}
     if sweep.sweep.label:
         spec["label"] = sweep.sweep.label
