@@ -11,6 +11,7 @@ from granmix.core.frame import Box, Contacts, Frame, Particles
 from granmix.rheology.measures import (
     MEASURE_KEYS,
     coarse_grain_frames,
+    snapshot_bulk,
     coarse_grain_run,
     friction_2d,
     friction_3d,
@@ -98,6 +99,21 @@ def sheared_fcc_run(n_frames=16, gammadot=2.0, noise=0.05, sigma_c=None, seed=0,
         frames.append(Frame(0.1 * t, box, parts, contacts, walls))
     attrs = {"D43": D, "rho_s": RHO_S, "geometry": "plane_shear", "gravity": np.zeros(3)}
     return frames, attrs, sigma_c
+
+
+def test_one_snapshot_bulk_is_the_series_cg_block_averages():
+    """snapshot_bulk (what sampling to a target watches) is, frame by frame, the bulk series
+    whose block average gives cg's errors: the same grid, kernel and analysed region."""
+    from granmix.rheology.statistics import block_average
+
+    frames, attrs, _ = sheared_fcc_run(gammadot=2.0, noise=0.05, n_frames=16)
+    _, summary = coarse_grain_frames(frames, attrs)
+    series = [snapshot_bulk(f, attrs) for f in frames]
+    for key in ("mu", "phi", "P", "I", "Theta"):
+        one = coarse_grain_frames(frames[:1], attrs)[1][key]["value"]
+        assert series[0][key] == pytest.approx(one, rel=1e-12), key
+        errors = block_average(np.array([s[key] for s in series]))
+        assert errors.stderr == pytest.approx(summary[key]["stderr"], rel=1e-9), key
 
 
 def test_simple_shear_bulk_values_match_the_prescribed_state():

@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from granmix.cg.fields import frame_fields
+from granmix.cg.grids import YGrid
 from granmix.cg.pipeline import (
     DEFAULT_CUTOFF_D43,
     DEFAULT_N_BINS,
@@ -185,6 +187,15 @@ def _entry(value, stderr, converged=None) -> dict:
     return out
 
 
+def _bulk_series(y, mask, series: dict, vx_t, d43: float, rho_s: float) -> dict:
+    """Every measure of the bulk, frame by frame: each frame's fields averaged over the
+    analysed bins, its shear rate from a line through them (the series block-averaged)."""
+    fields_t = _bulk_fields(series["rho"], series["phi"], series["momentum"],
+                            series["kinetic_stress"], series["contact_stress"], mask)
+    rate_t = np.array([shear_rate_fit(y[mask], v[mask]) for v in vx_t])
+    return measures(fields_t[0], fields_t[1], rate_t, fields_t[3], fields_t[4], d43, rho_s)
+
+
 def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.Dataset, dict]:
     """Measures of a coarse-grained run: the profiles Dataset and the summary dict.
 
@@ -222,10 +233,7 @@ def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.
                           cg.contact_stress, mask)
     bulk = measures(fields[0], fields[1], shear_rate_fit(y[mask], vx[mask]), fields[3],
                     fields[4], d43, rho_s)
-    fields_t = _bulk_fields(rho_t, series["phi"], mom_t, series["kinetic_stress"],
-                            series["contact_stress"], mask)
-    rate_t = np.array([shear_rate_fit(y[mask], v[mask]) for v in vx_t])
-    bulk_t = measures(fields_t[0], fields_t[1], rate_t, fields_t[3], fields_t[4], d43, rho_s)
+    bulk_t = _bulk_series(y, mask, series, vx_t, d43, rho_s)
     summary = {"mode": mode, "n_frames": cg.n_frames, "D43": d43, "rho_s": rho_s,
                "cutoff": cg.cutoff, "kernel": cg.kernel, "kernel_std_per_axis": cg.kernel_std,
                "wall_exclusion": wall_exclusion,
@@ -271,6 +279,27 @@ def _analysis_defaults(attrs: dict) -> dict:
     return analysis if isinstance(analysis, dict) else {}
 
 
+def _analysis_settings(attrs: dict, cutoff, n_bins, wall_exclusion, geometry):
+    """(cutoff [D43], n_bins, wall exclusion [D43], mode): the arguments given, else the
+    run's config ``analysis`` section, else the defaults; each checked."""
+    for key in ("D43", "rho_s"):
+        if key not in attrs or not float(attrs[key]) > 0:
+            raise InputError(f"snapshot attrs.{key}", attrs.get(key), "> 0 (SI units)")
+    defaults = _analysis_defaults(attrs)
+    cutoff = float(defaults.get("cutoff", DEFAULT_CUTOFF_D43) if cutoff is None else cutoff)
+    n_bins = int(defaults.get("n_bins", DEFAULT_N_BINS) if n_bins is None else n_bins)
+    exclusion = float(defaults.get("wall_exclusion", DEFAULT_WALL_EXCLUSION_D43)
+                      if wall_exclusion is None else wall_exclusion)
+    if not cutoff > 0:
+        raise InputError("cutoff", cutoff, "> 0 D43")
+    if not exclusion >= 0:
+        raise InputError("wall_exclusion", exclusion, ">= 0 D43")
+    mode = infer_mode(attrs) if geometry is None else geometry
+    if mode not in MODES:
+        raise InputError("geometry", mode, f"one of {MODES}")
+    return cutoff, n_bins, exclusion, mode
+
+
 def coarse_grain_frames(frames, attrs: dict, *, cutoff: float | None = None,
                         n_bins: int | None = None, wall_exclusion: float | None = None,
                         geometry: str | None = None) -> tuple[xr.Dataset, dict]:
@@ -291,27 +320,34 @@ def coarse_grain_frames(frames, attrs: dict, *, cutoff: float | None = None,
     geometry : str, optional
         Analysis mode, one of ``MODES``; default inferred from ``geometry`` and ``gravity``.
     """
-    for key in ("D43", "rho_s"):
-        if key not in attrs or not float(attrs[key]) > 0:
-            raise InputError(f"snapshot attrs.{key}", attrs.get(key), "> 0 (SI units)")
-    defaults = _analysis_defaults(attrs)
-    cutoff = float(defaults.get("cutoff", DEFAULT_CUTOFF_D43) if cutoff is None else cutoff)
-    n_bins = int(defaults.get("n_bins", DEFAULT_N_BINS) if n_bins is None else n_bins)
-    exclusion = float(defaults.get("wall_exclusion", DEFAULT_WALL_EXCLUSION_D43)
-                      if wall_exclusion is None else wall_exclusion)
-    if not cutoff > 0:
-        raise InputError("cutoff", cutoff, "> 0 D43")
-    if not exclusion >= 0:
-        raise InputError("wall_exclusion", exclusion, ">= 0 D43")
-    mode = infer_mode(attrs) if geometry is None else geometry
-    if mode not in MODES:
-        raise InputError("geometry", mode, f"one of {MODES}")
+    cutoff, n_bins, exclusion, mode = _analysis_settings(attrs, cutoff, n_bins,
+                                                         wall_exclusion, geometry)
     d43 = float(attrs["D43"])
     cg = profile_frames(frames, cutoff=cutoff * d43, n_bins=n_bins)
     ds, summary = summarize(cg, attrs, mode=mode, wall_exclusion=exclusion * d43)
     summary.update({"cutoff_D43": cutoff, "wall_exclusion_D43": exclusion, "n_bins": n_bins})
     ds.attrs.update({"kernel_cutoff_D43": cutoff, "wall_exclusion_D43": exclusion})
     return ds, summary
+
+
+def snapshot_bulk(frame, attrs: dict) -> dict:
+    """Every bulk measure of one frame, as :func:`coarse_grain_frames` measures that frame in
+    its per-snapshot series (same grid, kernel and analysed region, from ``attrs``), without
+    the profiles, the phase shares or a Dataset: what sampling to a target error watches
+    after each snapshot (docs/protocol.md#sampling-to-a-target-error). {measure: value}."""
+    cutoff, n_bins, exclusion, mode = _analysis_settings(attrs, None, None, None, None)
+    d43, rho_s = float(attrs["D43"]), float(attrs["rho_s"])
+    grid = YGrid(frame.box.lo[1], frame.box.hi[1], n_bins)
+    fields = frame_fields(frame, grid, cutoff * d43)
+    walls = frame.walls or {}
+    bottom, top = (float(np.asarray(walls[k]).reshape(-1)[0]) if k in walls else None
+                   for k in ("bottom_y", "top_y"))
+    mask = analysis_mask(grid.points, mode, bottom, top, exclusion * d43)
+    series = {k: v[None] for k, v in fields.items()}
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vx_t = np.where(series["rho"] > 0, series["momentum"][..., 0] / series["rho"], np.nan)
+    return {k: float(v[0]) for k, v in
+            _bulk_series(grid.points, mask, series, vx_t, d43, rho_s).items()}
 
 
 def coarse_grain_run(run_dir, *, cutoff: float | None = None, n_bins: int | None = None,

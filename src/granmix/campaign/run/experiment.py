@@ -116,15 +116,16 @@ class _Checkpointer:
 
 
 def snapshot_measure(cell, cfg: RunConfig):
-    """The bulk mu and phi of the cell's newest snapshot, as ``granmix cg`` measures them (the
-    same coarse graining on that one frame): what sampling to a target error watches."""
-    from granmix.rheology.measures import coarse_grain_frames
+    """The bulk mu and phi of the cell's newest snapshot, as ``granmix cg`` measures each
+    snapshot (:func:`granmix.rheology.measures.snapshot_bulk`): what sampling to a target
+    error watches."""
+    from granmix.rheology.measures import snapshot_bulk
 
     attrs = cell.snapshot_attrs(cfg)
 
     def measure() -> dict:
-        _, summary = coarse_grain_frames([cell.last_frame], attrs)
-        return {"mu": summary["mu"]["value"], "phi": summary["phi"]["value"]}
+        bulk = snapshot_bulk(cell.last_frame, attrs)
+        return {"mu": bulk["mu"], "phi": bulk["phi"]}
 
     return measure
 
