@@ -32,7 +32,7 @@ import numpy as np
 import xarray as xr
 
 from granmix.campaign.cells import SnapshotSink, build_cell_of
-from granmix.campaign.run.experiment import SNAPSHOTS
+from granmix.campaign.run.experiment import SNAPSHOTS, bulk_measure
 from granmix.config.examples import example
 from granmix.config.run import RunConfig
 from granmix.protocol import ProtocolRun, ProtocolSpec
@@ -68,7 +68,8 @@ def compacted(cfg: RunConfig, cache: Path | None):
     """The cell and protocol at the end of compaction (cached: compaction does not depend on
     the shear servo or the target I)."""
     cell = build_cell_of(cfg, threads=1)
-    shear = ProtocolRun(ProtocolSpec.from_run_config(cfg, cell.D43, cell.rho_s), cell)
+    shear = ProtocolRun(ProtocolSpec.from_run_config(cfg, cell.D43, cell.rho_s), cell,
+                        measure=bulk_measure(cell, cfg))
     if cache is not None and cache.exists():
         with open(cache, "rb") as f:
             data, progress = pickle.load(f)
@@ -162,6 +163,7 @@ def measure(cfg: RunConfig, out: Path, info: dict, vy: np.ndarray) -> dict:
         "vy_rms_over_sqrtT": float(vy.std() / math.sqrt(T)) if len(vy) else None,
         "vy_rms_over_D_gammadot": float(vy.std() / (D * gammadot)) if len(vy) else None,
         "vy_mean_over_sqrtT": float(vy.mean() / math.sqrt(T)) if len(vy) else None,
+        "inertial_matching": info.get("inertial_matching"),
     }
 
 

@@ -114,3 +114,22 @@ def test_every_numeric_field_states_its_unit():
             if any(k in (int, float) for k in kinds) and "[" not in (info.description or ""):
                 missing.append(f"{model.__name__}.{name}")
     assert missing == []
+
+
+def test_matching_the_inertial_number_is_refused_where_the_drive_is_the_bulk_rate():
+    def matching(**sections):
+        data = {"state": {"inertial_number": 0.1}, **sections}
+        data["protocol"] = {"match_inertial_number": True}
+        return RunConfig.model_validate(data).protocol.match_inertial_number
+
+    plane = {"kind": "plane_shear"}
+    assert RunConfig.model_validate({"state": {"inertial_number": 0.1}, "cell": plane}) \
+        .protocol.match_inertial_number is False  # opt-in (docs/servo.md)
+    assert matching(cell=plane) is True
+    lammps = {"backend": "lammps", "integrator": "velocity_verlet",
+              "contact": {"history": "projected"}}
+    for sections in ({"cell": {**plane, "gravity": "vertical"}},
+                     {"cell": {"kind": "lees_edwards"}}, {"cell": plane, "engine": lammps},
+                     {"cell": plane, "state": {"top_speed": 0.1}}):
+        with pytest.raises(ValueError, match="match_inertial_number = true needs"):
+            matching(**sections)

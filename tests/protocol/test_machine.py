@@ -128,3 +128,60 @@ def test_the_protocol_imports_without_numba_or_pydantic():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+def _slipping_bulk(driver, slip, pressure=2000.0):
+    """measure(): a bulk that shears at slip(V) V / gap under ``pressure`` (plates slipping)."""
+    def measure():
+        V = driver.drives[-1] if driver.drives else 0.0
+        return {"mu": 0.4, "phi": 0.58, "gammadot": slip(V) * V / GAP, "P": pressure}
+    return measure
+
+
+def test_matching_rescales_the_drive_until_the_bulk_i_is_the_target():
+    """A bulk that slips by 25-35 % (more at higher V) and reads P 10 % low: the protocol
+    ramps to a rescaled V after each steady window until the window's bulk I is within the
+    tolerance, then samples at that V."""
+    from granmix.protocol.rate_match import MAX_ITERATIONS, TOLERANCE
+
+    spec, driver = _spec(match_inertial_number=True), ScriptedDriver()
+    V0 = 0.1 * GAP * math.sqrt(2000.0 / 1000.0) / 0.005
+
+    def slip(V):
+        return 0.7 - 0.1 * math.log(V / V0)
+
+    run = ProtocolRun(spec, driver, measure=_slipping_bulk(driver, slip, pressure=1800.0))
+    result = run.run_to_end()
+    tried = result.to_json()["inertial_matching"]
+    assert 2 <= len(tried) <= MAX_ITERATIONS + 1
+    first, last = tried[0], tried[-1]
+    assert first["V"] == pytest.approx(V0) and first["I_bulk"] < 0.8 * 0.1
+    assert abs(last["I_bulk"] / 0.1 - 1.0) <= TOLERANCE
+    bulk_I = slip(result.top_speed) * result.top_speed / GAP * 0.005 / math.sqrt(1800 / 1000)
+    assert bulk_I == pytest.approx(last["I_bulk"])  # it samples at the accepted V
+    # each new ramp starts from the V the bed had (no jump back to 0)
+    restart = driver.drives.index(first["V"]) + 1
+    assert first["V"] < driver.drives[restart] <= tried[1]["V"]
+
+
+def test_matching_accepts_a_bulk_on_target_and_clips_a_wild_first_window():
+    from granmix.protocol.rate_match import MAX_FACTOR
+
+    spec = _spec(match_inertial_number=True)
+    driver = ScriptedDriver()
+    result = ProtocolRun(spec, driver, measure=_slipping_bulk(driver, lambda V: 1.0)).run_to_end()
+    assert len(result.inertial_matching) == 1  # V / gap is the bulk rate: nothing to match
+    driver = ScriptedDriver()
+    localised = _slipping_bulk(driver, lambda V: 0.05)  # a first window reading I / 20
+    run = ProtocolRun(spec, driver, measure=localised)
+    run.run_to_end()
+    Vs = [m["V"] for m in run.matching]
+    assert Vs[1] == pytest.approx(MAX_FACTOR * Vs[0])
+
+
+def test_matching_needs_a_measure_and_a_target_inertial_number():
+    with pytest.raises(InputError, match="protocol.match_inertial_number"):
+        ProtocolRun(_spec(match_inertial_number=True), ScriptedDriver())
+    with pytest.raises(InputError, match="protocol.match_inertial_number"):
+        ProtocolRun(_spec(match_inertial_number=True, inertial_number=None, top_speed=0.1),
+                    ScriptedDriver(), measure=lambda: {})

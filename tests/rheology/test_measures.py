@@ -11,13 +11,13 @@ from granmix.core.frame import Box, Contacts, Frame, Particles
 from granmix.rheology.measures import (
     MEASURE_KEYS,
     coarse_grain_frames,
-    snapshot_bulk,
     coarse_grain_run,
     friction_2d,
     friction_3d,
     infer_mode,
     pressure,
     shear_stress_ratio,
+    snapshot_bulk,
 )
 
 D = 0.005

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from granmix.config.errors import format_validation_error
 from granmix.config.mixture import ConfigFileError, MixtureConfig, read_toml
-from granmix.protocol.capabilities import refusal
+from granmix.protocol.capabilities import ENGINES, refusal
 from granmix.setup.cells import MIN_CELL_SIZE_D43
 from granmix.setup.packing import MAX_INSERTION_SOLID_FRACTION
 
@@ -93,6 +93,10 @@ class ProtocolConfig(_Section):
                                   description="allowed half-window drift [-]")
     max_transient_strain: float = Field(10.0, gt=0.0, le=1e4,
                                         description="give up waiting for steady state [strain]")
+    match_inertial_number: bool = Field(
+        False, description="plane shear: rescale the drive until the bulk I of a window is "
+                           "within 5 % of state.inertial_number (docs/protocol.md#matching-the-"
+                           "target-inertial-number)")
 
 
 class SamplingConfig(_Section):
@@ -239,7 +243,19 @@ class RunConfig(_Section):
                           sampling_target=targeted)
         if problem is not None:
             raise ValueError(problem)
+        self._matching_possible()
         return self
+
+    def _matching_possible(self) -> None:
+        """protocol.match_inertial_number needs plates that slip and an engine that measures
+        the bulk while running."""
+        if self.protocol.match_inertial_number and not (
+                self.cell.kind == "plane_shear" and self.cell.gravity == "none"
+                and self.state.inertial_number is not None
+                and ENGINES[self.engine.backend].sampling_target):
+            raise ValueError("protocol.match_inertial_number = true needs cell.kind = "
+                             "'plane_shear', cell.gravity = 'none', state.inertial_number and "
+                             "the numba engine (a Lees-Edwards box shears at V / Ly exactly)")
 
     def resolved(self) -> dict:
         """The config with every default filled in, JSON-ready."""

@@ -21,7 +21,8 @@ class Capabilities:
     histories : the ``engine.contact.history`` (tangential spring) rules it runs
     rolling_resistance : honours ``engine.contact.mew_r > 0``
     clamp_normal : honours ``engine.contact.clamp_normal = true``
-    sampling_target : measures its snapshots while running, so it can sample to target errors
+    sampling_target : measures the bulk while running, so it can sample to target errors and
+        match the target inertial number
     """
 
     checkpoint: bool

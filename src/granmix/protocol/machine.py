@@ -8,7 +8,9 @@
    and ramps from the neighbour's V instead of 0.
 3. **Transient**: chunks of ``steady_window_strain / STEADY_CHUNKS`` until the steady-state test
    (:mod:`granmix.protocol.steady`) passes on the last STEADY_CHUNKS, or until
-   ``max_transient_strain`` (then ``steady`` is False).
+   ``max_transient_strain`` (then ``steady`` is False). With ``match_inertial_number`` a
+   steady window whose bulk I misses the target sends the protocol back to the ramp with a
+   rescaled V (:mod:`granmix.protocol.rate_match`).
 4. **Sample**: a snapshot at the start and after each chunk of one interval over the window;
    with target errors the window is extended until they are met or the strain cap
    (:mod:`granmix.protocol.target`).
@@ -27,10 +29,12 @@ run may checkpoint or stop. The whole progress between two safe points is
 from __future__ import annotations
 
 import copy
+import math
 import time
 from collections.abc import Callable
 
 from granmix.core.errors import GranmixError, InputError
+from granmix.protocol import rate_match
 from granmix.protocol.driver import Driver
 from granmix.protocol.result import ProtocolResult
 from granmix.protocol.spec import ProtocolSpec
@@ -48,7 +52,7 @@ PROGRESS_FIELDS = ("phase", "chunk", "V", "V_target", "gap", "strain", "history"
                    "transient_start", "steady", "steady_strain", "steady_time", "every",
                    "n_snap", "n_written", "stresses", "sampling_steps", "sampling_wall",
                    "wall_time", "restarts", "sample_measures", "sampling_ended_by",
-                   "max_snap", "sampling_errors", "ramp_from")
+                   "max_snap", "sampling_errors", "ramp_from", "bulk_window", "matching")
 
 
 class ProtocolRun:
@@ -56,7 +60,9 @@ class ProtocolRun:
 
     ``on_chunk(phase, strain, normal_stress / P - 1)`` (optional) is told after each chunk;
     ``pause()`` (optional) is called at every safe point; ``measure()`` (needed when the spec
-    has target errors) returns {"mu", "phi"} of the snapshot just taken.
+    has target errors or matches the inertial number) returns the bulk measures of the cell's
+    state now (at least ``mu``, ``phi``, ``gammadot`` [1/s] and ``P`` [Pa], as ``granmix cg``
+    measures one frame).
     """
 
     def __init__(self, spec: ProtocolSpec, driver: Driver,
@@ -66,6 +72,10 @@ class ProtocolRun:
             raise InputError("sampling.target_mu_stderr / target_phi_stderr", "set",
                              "unset for this engine (it cannot measure its snapshots while "
                              "running)")
+        if spec.match_inertial_number and (measure is None or spec.inertial_number is None):
+            raise InputError("protocol.match_inertial_number", True,
+                             "false here (it needs state.inertial_number and an engine that "
+                             "measures the bulk while running)")
         self.spec, self.driver, self.on_chunk, self.measure = spec, driver, on_chunk, measure
         self.P = spec.pressure
         self.t_p = spec.t_p
@@ -84,6 +94,8 @@ class ProtocolRun:
         self.max_snap = 0
         self.sampling_errors: dict | None = None
         self.ramp_from = 0.0  # drive V the ramp starts from [m/s] (a chained run: > 0)
+        self.bulk_window: list[dict] = []  # matching: {"gammadot", "P"} per transient chunk
+        self.matching: list[dict] = []  # matching: {"strain", "V", "I_bulk"} per steady window
         # A chunk cut at a safe point: {"n": steps, "done": steps, "cell": chunk_state()}
         self.pending: dict | None = None
         self.pause: Callable[[], None] | None = None
@@ -108,7 +120,8 @@ class ProtocolRun:
         return {**self.progress_state(), "pending": None}
 
     def load_progress(self, state: dict) -> None:
-        state = {"ramp_from": 0.0, **state}  # checkpoints from before chained runs
+        # checkpoints from before chained runs and matching
+        state = {"ramp_from": 0.0, "bulk_window": [], "matching": [], **state}
         for k in PROGRESS_FIELDS:
             setattr(self, k, state[k])
         self.pending = state.get("pending")
@@ -215,13 +228,36 @@ class ProtocolRun:
         """Shear one chunk; steady once the last STEADY_CHUNKS chunks pass the test."""
         s = self.spec
         if self.strain - self.transient_start >= s.max_transient_strain:
-            self.phase, self.steady, self.steady_strain = "sampling_start", False, self.strain
+            if self._drive_matched(steady=False):
+                self.phase, self.steady, self.steady_strain = "sampling_start", False, self.strain
             return
         n = self._whole(self.steps_for_strain(s.steady_window_strain / STEADY_CHUNKS))
         stress = self._chunk(n, "transient")
         self.history.append({"gap": self.gap, **self.driver.steady_series(stress)})
-        if is_steady(self.history, s.steady_rel_tol):
+        if s.match_inertial_number:
+            bulk = self.measure()
+            self.bulk_window.append({"gammadot": float(bulk["gammadot"]), "P": float(bulk["P"])})
+        if is_steady(self.history, s.steady_rel_tol) and self._drive_matched(steady=True):
             self.phase, self.steady, self.steady_strain = "sampling_start", True, self.strain
+
+    def _drive_matched(self, steady: bool) -> bool:
+        """Whether the last window's bulk I is accepted; if not, back to the ramp towards the
+        rescaled drive (:mod:`granmix.protocol.rate_match`). A transient that reached its cap
+        without passing the steady test is matched too (its last window is still the bed's
+        response to V; the sampling after it is flagged not steady either way)."""
+        s = self.spec
+        if not s.match_inertial_number:
+            return True
+        I_bulk = rate_match.window_inertial_number(self.bulk_window[-STEADY_CHUNKS:], s.D43,
+                                                   s.rho_s)
+        self.matching.append({"strain": self.strain, "V": self.V, "steady": steady,
+                              "I_bulk": I_bulk if math.isfinite(I_bulk) else None})
+        new_V = rate_match.matched_drive(self.matching, s.inertial_number)
+        if new_V is None:
+            return True
+        self.ramp_from, self.V_target = self.V, new_V
+        self.phase, self.chunk, self.history, self.bulk_window = "ramp", 0, [], []
+        return False
 
     def _step_sampling_start(self):
         s = self.spec
@@ -243,7 +279,8 @@ class ProtocolRun:
         self.driver.snapshot(self.n_written)
         self.n_written += 1
         if self.spec.targeted:
-            self.sample_measures.append(dict(self.measure()))
+            bulk = self.measure()
+            self.sample_measures.append({"mu": bulk["mu"], "phi": bulk["phi"]})
 
     def _window_full(self) -> bool:
         """At the end of the window: stop (``sampling_ended_by``) or extend ``n_snap``."""
@@ -280,4 +317,5 @@ class ProtocolRun:
             chunk_stresses=self.stresses, mean_contact_number=self.driver.contact_number(),
             pressure=self.P, sampling_steps=self.sampling_steps,
             sampling_wall=self.sampling_wall, sampling_ended_by=self.sampling_ended_by,
-            sampling_errors=self.sampling_errors)
+            sampling_errors=self.sampling_errors,
+            inertial_matching=self.matching if self.spec.match_inertial_number else None)

@@ -36,6 +36,8 @@ class ProtocolResult:
         ``"cap"`` (the strain cap reached first: the targets were not met)
     sampling_errors : with targets, the run-time errors when sampling stopped
         (``mu_rel_stderr``, ``phi_stderr``, ``converged``); None without
+    inertial_matching : with ``match_inertial_number``, one {"strain", "V" [m/s], "steady",
+        "I_bulk"} per window tried (the last one's V was sampled); None without
     """
 
     surface: str
@@ -53,6 +55,7 @@ class ProtocolResult:
     sampling_wall: float
     sampling_ended_by: str | None = None
     sampling_errors: dict | None = None
+    inertial_matching: list[dict] | None = None
 
     @property
     def normal_stress(self) -> float:
@@ -74,6 +77,8 @@ class ProtocolResult:
                "sampling_ended_by": self.sampling_ended_by}
         if self.sampling_errors is not None:
             out["sampling_errors"] = self.sampling_errors
+        if self.inertial_matching is not None:
+            out["inertial_matching"] = self.inertial_matching
         if self.surface == "plate":
             shear = float(np.mean([x["shear_stress"] for x in self.chunk_stresses]))
             out["plate_friction"] = shear / normal if normal else None

@@ -40,6 +40,8 @@ class ProtocolSpec:
     target_mu_stderr : stop sampling once stderr(mu) / mu is below this [-] (None: no target)
     target_phi_stderr : ... and stderr(phi) below this [-] (None: no target)
     max_window_strain : the longest window when sampling to a target [strain]
+    match_inertial_number : rescale V until the bulk I of a steady window is the target
+        (docs/protocol.md#matching-the-target-inertial-number)
     """
 
     pressure: float
@@ -59,6 +61,7 @@ class ProtocolSpec:
     target_mu_stderr: float | None = None
     target_phi_stderr: float | None = None
     max_window_strain: float | None = None
+    match_inertial_number: bool = False
 
     @property
     def targeted(self) -> bool:
@@ -88,7 +91,8 @@ class ProtocolSpec:
                    interval_strain=s.interval_strain, interval_time=s.interval_time,
                    window_strain=s.window_strain, window_time=s.window_time,
                    target_mu_stderr=s.target_mu_stderr, target_phi_stderr=s.target_phi_stderr,
-                   max_window_strain=s.max_window_strain)
+                   max_window_strain=s.max_window_strain,
+                   match_inertial_number=bool(p.match_inertial_number))
 
     def to_job(self) -> dict:
         """JSON-ready fields (the LAMMPS job file)."""

@@ -93,11 +93,8 @@ class NumbaCell:
     def contact_number(self) -> float:
         return self.simulation.mean_contact_number()
 
-    last_frame = None  # the newest snapshot (measured when sampling to a target error)
-
     def snapshot(self, index: int) -> None:
-        self.last_frame = self.snapshot_frame(self.simulation.frame())
-        self.sink.write(index, self.last_frame)
+        self.sink.write(index, self.snapshot_frame(self.simulation.frame()))
 
     # A chunk in parts (checkpoints inside long chunks): begin, advance(k) any number of times
     # by segment(n) steps at most, end.

@@ -115,17 +115,16 @@ class _Checkpointer:
         return path
 
 
-def snapshot_measure(cell, cfg: RunConfig):
-    """The bulk mu and phi of the cell's newest snapshot, as ``granmix cg`` measures each
-    snapshot (:func:`granmix.rheology.measures.snapshot_bulk`): what sampling to a target
-    error watches."""
+def bulk_measure(cell, cfg: RunConfig):
+    """The bulk measures of the cell's state now, as ``granmix cg`` measures one snapshot
+    (:func:`granmix.rheology.measures.snapshot_bulk`): what sampling to a target error and
+    matching the target inertial number watch."""
     from granmix.rheology.measures import snapshot_bulk
 
     attrs = cell.snapshot_attrs(cfg)
 
     def measure() -> dict:
-        bulk = snapshot_bulk(cell.last_frame, attrs)
-        return {"mu": bulk["mu"], "phi": bulk["phi"]}
+        return snapshot_bulk(cell.snapshot_frame(cell.simulation.frame()), attrs)
 
     return measure
 
@@ -200,7 +199,7 @@ def run_experiment(cfg: RunConfig, out, *, label: str = "", threads: int | None 
             progress.update(phase, strain, pressure_error, cell.simulation)
 
         run = ProtocolRun(ProtocolSpec.from_run_config(cfg, cell.D43, cell.rho_s), cell,
-                          on_chunk, measure=snapshot_measure(cell, cfg))
+                          on_chunk, measure=bulk_measure(cell, cfg))
         (out / "run.json").unlink(missing_ok=True)
         if resume:
             sequence = resume_run(run, cfg.resolved(), out / CHECKPOINTS, out / SNAPSHOTS,
