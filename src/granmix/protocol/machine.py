@@ -95,7 +95,7 @@ class ProtocolRun:
         self.sampling_errors: dict | None = None
         self.ramp_from = 0.0  # drive V the ramp starts from [m/s] (a chained run: > 0)
         self.bulk_window: list[dict] = []  # matching: {"gammadot", "P"} per transient chunk
-        self.matching: list[dict] = []  # matching: {"strain", "V", "I_bulk"} per steady window
+        self.matching: list[dict] = []  # matching: {"strain", "V", "steady", "I_bulk"} per window
         # A chunk cut at a safe point: {"n": steps, "done": steps, "cell": chunk_state()}
         self.pending: dict | None = None
         self.pause: Callable[[], None] | None = None
