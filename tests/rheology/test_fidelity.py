@@ -1,11 +1,13 @@
 """The fidelity report's verdicts (docs/fidelity.md): the rule of each verdict, a campaign drawn
 from the paper's own laws judged as reproducing them, a campaign with mu scaled judged by the
-exact ratio, and `granmix fidelity` writing the page."""
+exact ratio, and `granmix fidelity` writing the page (with its Fig. 9 section)."""
 
 from __future__ import annotations
 
+import json
 import math
 
+import numpy as np
 import pytest
 
 from granmix.cli.app import main
@@ -17,6 +19,8 @@ from granmix.rheology.fidelity import (
     paper_over_granmix,
     phic_verdicts,
 )
+from granmix.rheology.model import PAPER_FRICTION_LAW
+from granmix.rheology.scaling_fits import PAPER_CUBICS, cubic
 from granmix.rheology.synthetic_campaign import synthetic_campaign
 
 
@@ -103,3 +107,51 @@ def test_granmix_fidelity_writes_the_page(drawn, tmp_path, capsys):
     assert main(["fidelity", str(tmp_path / "docs"), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--coefficients" in err[0]
+
+
+def _bed_run(folder, mode: str, I) -> None:
+    """A finished gravity or slope run whose analysed bins follow the paper's laws at the
+    reference grains, Theta from eq. 35: points on the modified scaling's curve."""
+    params = PAPER_FRICTION_LAW(0.53)
+    mu, phi = params.mu(I), params.phi(I)
+    Theta = (np.exp(cubic(np.log(I), PAPER_CUBICS["modified"])) * phi**2 / mu) ** 6
+    local = {"y": list(np.linspace(0.02, 0.08, I.size))}
+    for name, v in {"I": I, "mu": mu, "phi": phi, "Theta": Theta}.items():
+        local[name] = {"value": list(v), "stderr": list(0.01 * v)}
+    folder.mkdir(parents=True)
+    (folder / "run.json").write_text(json.dumps({
+        "complete": True, "steady": True, "pressure_error": 0.001,
+        "config": {"mixture": {"phase": [{"diameter_mm": 5.0, "fraction": 1.0}]}}}))
+    (folder / "summary.json").write_text(json.dumps({"mode": mode, "local": local}))
+
+
+def test_granmix_fidelity_collapse_with_writes_fig9_and_refuses_an_empty_folder(
+        drawn, tmp_path, capsys):
+    """The campaign's reference-grain sweeps (2 one-size, 6 size mixtures, 10 runs each) are
+    simple shear; the gravity and slope bins on eq. 35: Fig. 9b holds. A folder without runs
+    is refused in one line naming the option."""
+    table, _, _ = drawn
+    table.to_parquet(tmp_path / "campaign.parquet")
+    assert main(["calibrate", str(tmp_path), "--quiet"]) == 0
+    gravity, slope = tmp_path / "gravity", tmp_path / "slope"
+    _bed_run(gravity / "runs" / "g1", "gravity", np.geomspace(2e-3, 0.3, 12))
+    _bed_run(slope / "runs" / "s1", "slope", np.geomspace(0.01, 0.5, 5))
+    out = tmp_path / "page.md"
+    args = ["fidelity", str(tmp_path), "--out", str(out), "--no-figures",
+            "--collapse-with", str(gravity), "--collapse-with", str(slope)]
+    assert main(args) == 0
+    text = out.read_text()
+    assert f"`granmix {' '.join(args)}`" in text  # the command that rewrites the page
+    assert "## Fig. 9: the modified scaling collapses three geometries" in text
+    assert "| simple shear | mono | eq. 35 | 20 |" in text
+    assert "| simple shear | poly | eq. 35 | 60 |" in text
+    assert "| shear with gravity | all | eq. 35 | 12 | 0.000 | 100% | 100% | yes |" in text
+    assert "| slope | all | eq. 35 | 5 | 0.000 |" in text
+    fig9b = next(line for line in text.splitlines() if line.startswith("| Fig. 9b"))
+    assert fig9b.endswith("| holds |")
+    capsys.readouterr()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main([*args[:5], "--collapse-with", str(empty)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--collapse-with" in err[0] and str(empty) in err[0]

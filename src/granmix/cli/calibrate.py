@@ -113,17 +113,30 @@ def fidelity(
                                       help="Calibration (default: DIR/coefficients.toml)."),
     figures: bool = typer.Option(True, "--figures/--no-figures",
                                  help="Draw the campaign figures beside the page."),
+    collapse_with: list[Path] = typer.Option(
+        None, "--collapse-with",
+        help="Gravity and slope run, sweep or campaign folders: their points and the "
+             "campaign's simple shear make the page's Fig. 9 section (repeatable; "
+             "docs/collapse.md)."),
 ):
     """How far a campaign reproduces the paper: a verdict per published result."""
     from granmix.figures.fidelity_report import write_fidelity_report
     from granmix.rheology.calibration_file import load_laws, read_document
+    from granmix.rheology.collapse import collapse_points
 
+    given = coefficients is not None
     coefficients = coefficients or Path(campaign_dir) / "coefficients.toml"
     if not coefficients.is_file():
         raise InputError("--coefficients", str(coefficients),
                          "a calibration file (run granmix calibrate DIR first)")
-    command = f"granmix fidelity {campaign_dir} --out {out}" + ("" if figures else " --no-figures")
+    geometry_points = (collapse_points(collapse_with, field="--collapse-with")
+                       if collapse_with else None)
+    command = " ".join([f"granmix fidelity {campaign_dir} --out {out}",
+                        *([f"--coefficients {coefficients}"] if given else []),
+                        *([] if figures else ["--no-figures"]),
+                        *(f"--collapse-with {d}" for d in collapse_with or [])])
     path = write_fidelity_report(campaign_dir, out, table=read_campaign_table(campaign_dir),
                                  doc=read_document(coefficients), laws=load_laws(coefficients),
-                                 command=command, figures=figures)
+                                 command=command, figures=figures,
+                                 geometry_points=geometry_points)
     typer.echo(f"fidelity report written to {path}")

@@ -33,6 +33,7 @@ from granmix.figures.style import (
 )
 from granmix.rheology.collapse import (
     GEOMETRIES,
+    GEOMETRY_NAMES,
     collapse_scatter,
     finished_runs,
     has_runs,
@@ -40,9 +41,8 @@ from granmix.rheology.collapse import (
 from granmix.rheology.nonlocal_check import local_prediction
 from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
 
-GEOMETRY_STYLE = {"simple_shear": ("o", COLOURS[0], "simple shear"),
-                  "gravity": ("s", COLOURS[1], "shear with gravity"),
-                  "slope": ("^", COLOURS[2], "slope")}
+GEOMETRY_STYLE = {g: (marker, colour, GEOMETRY_NAMES[g]) for g, marker, colour in (
+    ("simple_shear", "o", COLOURS[0]), ("gravity", "s", COLOURS[1]), ("slope", "^", COLOURS[2]))}
 COLLAPSE_FIGURE = "collapse_fig9"
 NONLOCAL_PREFIX = "nonlocal_"
 

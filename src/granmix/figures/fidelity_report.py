@@ -7,14 +7,22 @@ import os
 from collections import Counter
 from pathlib import Path
 
+import pandas as pd
+
 from granmix.figures.campaign_figures import write_campaign_figures
+from granmix.figures.collapse import write_collapse_figure
+from granmix.rheology.collapse import GEOMETRY_NAMES, campaign_points, collapse_scatter
 from granmix.rheology.fidelity import (
+    CURVE_SHARE,
+    FIG9_SECTION,
     OWN_MU_TOLERANCE,
     OWN_PHI_TOLERANCE,
     P_LEVEL,
     PHIC_TOLERANCE,
     Verdict,
     all_verdicts,
+    collapse_verdicts,
+    on_the_curve,
     paper_over_granmix,
 )
 from granmix.rheology.model import Laws
@@ -44,7 +52,8 @@ RULES = f"""How each verdict is decided (`granmix.rheology.fidelity`):
 - a target: phic of each friction within {PHIC_TOLERANCE:g} of the paper's friction law;
   granmix's calibrated laws within {OWN_MU_TOLERANCE:.0%} in mu and {OWN_PHI_TOLERANCE:g} in
   phi of granmix's own points with mu < 0.75: **met** or **missed**;
-- a claim of Figs. 6-8: **holds** or **does not hold** by the criterion written in its row.
+- a claim of Figs. 6-9: **holds** or **does not hold** by the criterion written in its row
+  (Fig. 9's rule: its own section below).
 """
 
 
@@ -62,20 +71,75 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|")
 
 
+def _verdict_lines(rows: list[Verdict]) -> list[str]:
+    return ["| result | paper | granmix [95 % CI] | verdict |", "|---|---|---|---|"] + [
+        f"| {_cell(r.result)} | {_cell(r.paper)} | {_cell(r.granmix)} | {_cell(r.verdict)} |"
+        for r in rows]
+
+
 def verdict_tables(rows: list[Verdict]) -> list[str]:
     """Markdown: one table per section, sections in the order they first appear in ``rows``."""
-    order = list(dict.fromkeys(r.section for r in rows))
-    rows = sorted(rows, key=lambda r: order.index(r.section))  # stable: rows keep their order
     out: list[str] = []
-    section = None
-    for r in rows:
-        if r.section != section:
-            section = r.section
-            out += ["", f"### {section}", "", "| result | paper | granmix [95 % CI] | verdict |",
-                    "|---|---|---|---|"]
-        out.append(f"| {_cell(r.result)} | {_cell(r.paper)} | {_cell(r.granmix)} | "
-                   f"{_cell(r.verdict)} |")
+    for section in dict.fromkeys(r.section for r in rows):
+        out += ["", f"### {section}", "", *_verdict_lines([r for r in rows
+                                                            if r.section == section])]
     return out
+
+
+def _percent(x) -> str:
+    return "-" if x is None else f"{x:.0%}"
+
+
+def _shown_rows(scatter: dict, law: str) -> list[dict]:
+    """Per geometry with points its row of all sizes, then each size class when it has two."""
+    rows = [r for r in scatter["rows"] if r["law"] == law and r["n"]]
+    classes = Counter(r["geometry"] for r in rows if r["dispersity"] != "all")
+    return [r for r in rows if r["dispersity"] == "all" or classes[r["geometry"]] > 1]
+
+
+def collapse_section(points, drawn: list[Path], rel: str) -> tuple[list[str], list[Verdict]]:
+    """Markdown of the Fig. 9 section (docs/collapse.md#in-the-fidelity-report) and its two
+    verdicts: the scatter of each geometry and size class about the paper's cubics."""
+    scatter = collapse_scatter(points)
+    verdicts = collapse_verdicts(scatter)
+    shear = points[points["geometry"] == "simple_shear"]
+    sweeps = ", ".join(f"{label} ({sizes})" for label, sizes in dict.fromkeys(
+        zip(shear["label"], shear["dispersity"], strict=True))) or "none"
+    lines = [f"## {FIG9_SECTION}", "",
+             "The paper (sec. IV, Fig. 9): with eq. 34 the monodisperse and polydisperse data of "
+             'simple shear, shear with gravity and the slope "could not be collapsed upon a '
+             'single curve"; with eq. 35 it finds "all data points aligning on a master '
+             'curve". Both cubics are those of the paper, fitted on its monodisperse simple '
+             "shear.",
+             "",
+             "Points (docs/collapse.md#the-points): simple shear, one bulk point per run of the "
+             f"campaign's sweeps of the reference grains, of one size or several ({sweeps}); "
+             "gravity and slope, one per analysed bin (3 D43 from the plates left out; slope: "
+             "the bottom half) that yields (I > 2 stderr), from the runs of the "
+             "`--collapse-with` folders. Points of runs with warnings are not counted: "
+             f"{scatter['left_out_flagged']} left out.", "",
+             f"Rule (`granmix.rheology.fidelity.collapse_verdicts`): a group (one geometry, one "
+             f"size class) is **on the curve** of a cubic when >= {CURVE_SHARE * 100:.0f} % of its "
+             "points lie within 15 % of it (the cubic's mu within 15 % of the measured mu, "
+             "Fig. 8's band); (a)'s claim **holds** when some group is off eq. 34's curve, "
+             "(b)'s when every group is on eq. 35's; **not determined** while a geometry has no "
+             "points; a verdict notes when granmix's own monodisperse simple shear (the "
+             "paper's fitted data) is off the paper's curve. rms ln: of the ln residual "
+             "r = ln(scaled mu) - cubic(ln I).", "",
+             "| geometry | sizes | cubic | n | rms ln | within 5 % | within 15 % | on the "
+             "curve |", "|---|---|---|---|---|---|---|---|"]
+    for law, eq in (("kim_kamrin", "eq. 34"), ("modified", "eq. 35")):
+        for r in _shown_rows(scatter, law):
+            on = on_the_curve(r)
+            lines.append(f"| {GEOMETRY_NAMES[r['geometry']]} | {r['dispersity']} | {eq} | "
+                         f"{r['n']} | {r['rms_ln']:.3f} | {_percent(r['within_5pct'])} | "
+                         f"{_percent(r['within_15pct'])} | {'yes' if on else 'no'} |")
+    lines += ["", *_verdict_lines(verdicts), ""]
+    for path in drawn:
+        lines += ["**Fig. 9: (a) mu Theta^(1/6), (b) mu Theta^(1/6) / phi^2 against I, the "
+                  "paper's cubics red; grey: runs with warnings, not counted**", "",
+                  f"![{path.stem}]({rel}/{path.name})", ""]
+    return lines, verdicts
 
 
 def ratio_table(ratios: list[dict]) -> list[str]:
@@ -112,13 +176,23 @@ def _campaign_facts(campaign_dir: Path, table) -> list[str]:
 
 
 def write_fidelity_report(campaign_dir, out_md, *, table, doc: dict, laws: Laws | None,
-                          command: str, figures: bool = True) -> Path:
+                          command: str, figures: bool = True, geometry_points=None) -> Path:
     """Write ``out_md`` and, with ``figures``, the campaign figures (``<out_md stem>/*.png``
-    beside it, linked from the page); returns the path of the page."""
+    beside it, linked from the page); returns the path of the page. With ``geometry_points``
+    (:func:`granmix.rheology.collapse.collapse_points` of gravity and slope runs) the page
+    gets the Fig. 9 section, its points joined by the campaign's simple shear
+    (:func:`granmix.rheology.collapse.campaign_points`), and ``collapse_fig9.png``."""
     campaign_dir, out_md = Path(campaign_dir), Path(out_md)
     fig_dir = out_md.parent / out_md.stem
+    rel = os.path.relpath(fig_dir, out_md.parent)
     drawn = write_campaign_figures(table, fig_dir, laws=laws, formats=("png",)) if figures else []
     rows = all_verdicts(table, doc, laws)
+    fig9: list[str] = []
+    if geometry_points is not None:
+        points = pd.concat([campaign_points(table), geometry_points], ignore_index=True)
+        fig9, claims = collapse_section(points, write_collapse_figure(
+            points, fig_dir, formats=("png",)) if figures else [], rel)
+        rows += claims
     counts = Counter(_kind(r.verdict) for r in rows)
     lines = ["# Fidelity: how far granmix reproduces the paper", "",
              f"Generated by `{command}`; do not edit by hand (rerun the command). The "
@@ -127,12 +201,12 @@ def write_fidelity_report(campaign_dir, out_md, *, table, doc: dict, laws: Laws 
              *_campaign_facts(campaign_dir, table), "",
              "Verdicts: " + ", ".join(f"{k} {counts[k]}" for k in VERDICT_KINDS if counts[k])
              + ".", "",
-             "## Verdicts", "", RULES, *verdict_tables(rows), "",
+             "## Verdicts", "", RULES,
+             *verdict_tables([r for r in rows if r.section != FIG9_SECTION]), "",
              "## mu, phi and Theta against the paper's laws, per monodisperse sweep", "",
              "The paper's values are its friction law (eqs. 16-21) at the sweep's mu_p and at "
              "granmix's I; the paper's Theta is eq. 34 solved for Theta with the paper's mu.", "",
-             *ratio_table(paper_over_granmix(table)), ""]
-    rel = os.path.relpath(fig_dir, out_md.parent)
+             *ratio_table(paper_over_granmix(table)), "", *fig9]
     lines += ["## Figures", ""] if drawn else []
     for path in drawn:
         caption = FIGURE_CAPTIONS.get(path.stem, path.stem)

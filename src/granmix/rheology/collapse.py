@@ -3,7 +3,9 @@
 Points (docs/collapse.md#the-points), one row each, from finished runs (``run.json`` complete
 and ``summary.json`` from ``granmix cg``):
 
-- simple shear (plane shear without gravity, and the Lees-Edwards box): the run's bulk value;
+- simple shear (plane shear without gravity, and the Lees-Edwards box): the run's bulk value
+  (also from a results table, :func:`table_points`, or from the reference-grain sweeps of a
+  campaign table, :func:`campaign_points`);
 - gravity and slope: one point per analysed y bin (``summary["local"]``: the bins farther than
   the wall exclusion, default 3 D43, from both plates; the slope keeps only the bottom half of
   the bed, as the paper does), and only the bins that yield measurably, ``I > 0`` and
@@ -29,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from granmix.core.errors import InputError
+from granmix.rheology.calibration_table import classify, reference_values, sweep_mixtures
 from granmix.rheology.quality import PRESSURE_TOLERANCE, run_warnings
 from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
 from granmix.snapshots.atomic import read_json_object
@@ -38,6 +41,8 @@ from granmix.snapshots.atomic import read_json_object
 GEOMETRY_OF_MODE = {"simple_shear": "simple_shear", "lees_edwards": "simple_shear",
                     "gravity": "gravity", "slope": "slope"}
 GEOMETRIES = ("simple_shear", "gravity", "slope")
+GEOMETRY_NAMES = {"simple_shear": "simple shear", "gravity": "shear with gravity",
+                  "slope": "slope"}  # the paper's names (Fig. 9's caption)
 DISPERSITIES = ("mono", "poly", "unknown")  # unknown: a results table without sweep.json
 #: A bin yields measurably when its I exceeds this many standard errors of I.
 YIELD_SIGNIFICANCE = 2.0
@@ -116,9 +121,10 @@ def has_runs(folder) -> bool:
     return bool(_run_folders(Path(folder)))
 
 
-def finished_runs(folders):
+def finished_runs(folders, *, field: str = "DIR"):
     """(run folder, run.json, summary.json) of every finished run under ``folders`` (run,
-    sweep or campaign folders); refuses a folder without one."""
+    sweep or campaign folders); refuses a folder without one (``field``: the argument or
+    option that named it, for the message)."""
     out = []
     for folder in map(Path, folders):
         found = []
@@ -128,7 +134,7 @@ def finished_runs(folders):
             if info and info.get("complete") and summary:
                 found.append((run, info, summary))
         if not found:
-            raise InputError("DIR", str(folder), "a run, sweep or campaign folder with at least "
+            raise InputError(field, str(folder), "a run, sweep or campaign folder with at least "
                                                  "one finished run (run.json and summary.json)")
         out.extend(found)
     return out
@@ -138,7 +144,16 @@ def _has_table(folder: Path) -> bool:
     return any((folder / n).is_file() for n in ("results.parquet", "results.csv"))
 
 
-def table_points(folder: Path) -> list[dict]:
+def _bulk_point(rec, *, sizes: str, label: str) -> dict | None:
+    """The simple-shear point of one results or campaign table row; None when unusable."""
+    row = {"geometry": "simple_shear", "dispersity": sizes, "label": label,
+           "job": str(rec.get("job", "")), "y": math.nan, "flagged": bool(run_warnings(rec))}
+    for k in _MEASURES:
+        row[k], row[f"{k}_stderr"] = _number(rec.get(k)), _number(rec.get(f"{k}_stderr"))
+    return row if _usable(row) else None
+
+
+def table_points(folder: Path, *, field: str = "DIR") -> list[dict]:
     """Bulk simple-shear points of a folder that holds only a results table (``results.csv``
     or ``.parquet``, no run folders). A results table holds one bulk value per run: it serves
     simple shear only. With the folder's ``sweep.json`` the cell is checked (a gravity or
@@ -153,35 +168,61 @@ def table_points(folder: Path) -> list[dict]:
     if sweep:
         cell = sweep.get("cell") or {}
         if cell.get("kind") != "lees_edwards" and cell.get("gravity", "none") != "none":
-            raise InputError("DIR", str(folder), "the run folders of a gravity or slope sweep "
+            raise InputError(field, str(folder), "the run folders of a gravity or slope sweep "
                                                  "(its points are per-bin values of runs/*/"
                                                  "summary.json, not the results table)")
         sizes = dispersity(sweep) if (sweep.get("mixture") or {}).get("phase") else sizes
+    rows = (_bulk_point(rec, sizes=sizes, label=str(rec.get("label") or folder.name))
+            for rec in table.to_dict("records"))
+    return [row for row in rows if row is not None]
+
+
+def campaign_points(table):
+    """Simple-shear points of a campaign table (docs/collapse.md#in-the-fidelity-report): one
+    bulk point per run of every sweep of the reference grains, of one size or several.
+
+    The paper's Fig. 9 sets (5 mm, 2-5 mm, 2-3-5 mm) differ from its reference grains in size
+    only; the reference friction and density are the calibration's
+    (:func:`granmix.rheology.calibration_table.reference_values`). Sizes from each sweep's
+    phases (:attr:`granmix.materials.mixture.Mixture.is_single_size`). Returns a DataFrame
+    with :data:`POINT_COLUMNS` (no rows without a reference).
+    """
+    import pandas as pd
+
+    sweeps = classify(table)
+    mu_ref, rho_ref = reference_values(sweeps)
+    mixtures = sweep_mixtures(table, sweeps)
     rows = []
-    for rec in table.to_dict("records"):
-        row = {"geometry": "simple_shear", "dispersity": sizes,
-               "label": str(rec.get("label") or folder.name), "job": str(rec.get("job", "")),
-               "y": math.nan, "flagged": bool(run_warnings(rec))}
-        for k in _MEASURES:
-            row[k], row[f"{k}_stderr"] = _number(rec.get(k)), _number(rec.get(f"{k}_stderr"))
-        if _usable(row):
-            rows.append(row)
-    return rows
+    for s in sweeps:
+        if s.family not in ("monodisperse", "size_mixture") or mu_ref is None \
+                or not (_same(s.friction, mu_ref) and _same(s.density, rho_ref)):
+            continue
+        sizes = "mono" if mixtures[s.label].is_single_size else "poly"
+        for rec in table.iloc[list(s.rows)].to_dict("records"):
+            row = _bulk_point(rec, sizes=sizes, label=s.label)
+            if row is not None:
+                rows.append(row)
+    return pd.DataFrame(rows, columns=list(POINT_COLUMNS))
 
 
-def collapse_points(folders):
+def _same(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * max(1.0, abs(b))  # NaN (several values) is never the same
+
+
+def collapse_points(folders, *, field: str = "DIR"):
     """Every collapse point of the finished runs under ``folders`` (run, sweep or campaign
     folders; a folder with only a results table gives its rows, :func:`table_points`), as a
-    pandas DataFrame with :data:`POINT_COLUMNS`."""
+    pandas DataFrame with :data:`POINT_COLUMNS`; ``field`` names the folders' argument or
+    option in a refusal."""
     import pandas as pd
 
     rows, with_runs = [], []
     for folder in map(Path, folders):
         if not has_runs(folder) and _has_table(folder):
-            rows.extend(table_points(folder))
+            rows.extend(table_points(folder, field=field))
         else:
             with_runs.append(folder)
-    for run, info, summary in finished_runs(with_runs):
+    for run, info, summary in finished_runs(with_runs, field=field):
         rows.extend(run_points(summary, info, job=run.name))
     return pd.DataFrame(rows, columns=list(POINT_COLUMNS))
 

@@ -13,7 +13,11 @@ relate, by a rule stated here and printed in the report:
   independence): ``holds`` when p >= 0.05, else ``rejected``, with the mean residual (how much
   the data miss by, which p does not say);
 - a stated claim with a number behind it (Figs. 6-8): ``holds`` or ``does not hold`` by the
-  criterion given in the row.
+  criterion given in the row;
+- the three-geometry collapse (Fig. 9, :func:`collapse_verdicts`): a group of points (one
+  geometry, one size class) is *on the curve* of a cubic when at least ``CURVE_SHARE`` of its
+  points lie within 15 % of it; (b)'s claim ``holds`` when every group is on eq. 35's curve,
+  (a)'s when some group is off eq. 34's; ``not determined`` while a geometry has no points.
 
 Nothing here fits a factor to make granmix agree: granmix's numbers are its default measures.
 """
@@ -28,6 +32,7 @@ from scipy import stats
 
 from granmix.core.errors import InputError
 from granmix.rheology.calibration_table import classify, sweep_mixtures
+from granmix.rheology.collapse import GEOMETRIES, GEOMETRY_NAMES
 from granmix.rheology.fits import FitError, fit_phi_of_I
 from granmix.rheology.model import (
     MONODISPERSE,
@@ -43,6 +48,9 @@ P_LEVEL = 0.05  # a test "holds" at p >= P_LEVEL
 PHIC_TOLERANCE = 0.01  # phic of each friction against the paper's friction law [-]
 OWN_MU_TOLERANCE = 0.05  # calibrated law against granmix's own mu, relative [-]
 OWN_PHI_TOLERANCE = 0.005  # ... and phi, absolute [-]
+#: A set of points lies on a cubic's curve when at least this share is within 15 % of it
+#: (paper Fig. 8's outer band; the criterion of the Figs. 7b, 8 and 9 rows).
+CURVE_SHARE = 0.9
 
 
 @dataclass(frozen=True)
@@ -302,14 +310,15 @@ def scaling_verdicts(table, laws: Laws | None) -> list[Verdict]:
         if st and st["n"]:
             rows.append(Verdict(
                 "Scaling (Figs. 6-8)", f"Fig. 7b, {name}: size mixtures on the eq. 35 curve "
-                "(criterion: >= 90 % within 15 %)", "collapse", shown(st),
-                "holds" if st["within_15pct"] >= 0.9 else "does not hold"))
+                f"(criterion: >= {CURVE_SHARE * 100:.0f} % within 15 %)", "collapse", shown(st),
+                "holds" if st["within_15pct"] >= CURVE_SHARE else "does not hold"))
         st = stats_of("modified", mod, np.ones(len(table), bool))
         if st and st["n"]:
             rows.append(Verdict(
                 "Scaling (Figs. 6-8)", f"Fig. 8, {name}: mu of every mixture by eq. 35 for "
-                "mu < 0.75 (criterion: >= 90 % within 15 %)", "works very well", shown(st),
-                "holds" if st["within_15pct"] >= 0.9 else "does not hold"))
+                f"mu < 0.75 (criterion: >= {CURVE_SHARE * 100:.0f} % within 15 %)",
+                "works very well", shown(st),
+                "holds" if st["within_15pct"] >= CURVE_SHARE else "does not hold"))
     return rows
 
 
@@ -320,3 +329,60 @@ def all_verdicts(table, doc: dict, laws: Laws | None) -> list[Verdict]:
     if laws is not None:
         rows += own_points_verdicts(table, laws)
     return rows + scaling_verdicts(table, laws)
+
+
+# ------------------------------------------------------------------ Fig. 9: three geometries
+FIG9_SECTION = "Fig. 9: the modified scaling collapses three geometries"
+
+
+def on_the_curve(row: dict) -> bool | None:
+    """Whether the points of one :func:`granmix.rheology.collapse.collapse_scatter` row lie on
+    its cubic: at least ``CURVE_SHARE`` of them within 15 % (None without points)."""
+    return None if not row["n"] else row["within_15pct"] >= CURVE_SHARE
+
+
+def collapse_groups(scatter: dict, law: str) -> list[dict]:
+    """The groups Fig. 9's claims are judged on: per geometry, each size class that has points
+    (mono, poly; "unknown" for a results table without sizes), about ``law``'s cubic."""
+    rows = [r for r in scatter["rows"] if r["law"] == law and r["n"]]
+    split = [r for r in rows if r["dispersity"] != "all"]
+    return split or rows
+
+
+def collapse_verdicts(scatter: dict) -> list[Verdict]:
+    """Fig. 9 (a) and (b) against the paper's claims, from the scatter of the points about the
+    paper's cubics (:func:`granmix.rheology.collapse.collapse_scatter`).
+
+    The paper: with eq. 34 the geometries and sizes "could not be collapsed upon a single
+    curve"; with eq. 35 "all data points aligning on a master curve". Criterion (module
+    docstring): (a) holds when some group is off eq. 34's curve, (b) when every group is on
+    eq. 35's; not determined while one of the three geometries has no points. A verdict notes
+    when granmix's monodisperse simple shear, the data the paper fitted its cubic on, is itself
+    off the curve."""
+    share = f"{CURVE_SHARE * 100:.0f} % within 15 %"
+    claims = (("kim_kamrin", "a", 34, "not collapsed on one curve", f"some group < {share}",
+               lambda on: not all(on)),
+              ("modified", "b", 35, "all data points on a master curve",
+               f"every group >= {share}", all))
+    out = []
+    for law, panel, eq, paper, criterion, holds in claims:
+        groups = collapse_groups(scatter, law)
+        shown = "; ".join(f"{GEOMETRY_NAMES[g['geometry']]} {g['dispersity']} "
+                          f"{g['within_15pct']:.0%} (n = {g['n']})" for g in groups) or "-"
+        missing = [GEOMETRY_NAMES[g] for g in GEOMETRIES
+                   if not any(r["geometry"] == g for r in groups)]
+        if missing:
+            verdict = f"not determined (no points of {', '.join(missing)})"
+        else:
+            verdict = "holds" if holds([on_the_curve(g) for g in groups]) else "does not hold"
+            own = [g for g in groups if g["geometry"] == "simple_shear"
+                   and g["dispersity"] == "mono"]
+            if own and not on_the_curve(own[0]):
+                # The cubic was fitted on this group: missing it is a departure of granmix's
+                # measures from the paper's, not a failure (or proof) of the collapse.
+                verdict += (" (granmix's monodisperse simple shear is itself off this curve: "
+                            "docs/fidelity-mu.md)")
+        out.append(Verdict(FIG9_SECTION, f"Fig. 9{panel}: the geometries and sizes about the "
+                                         f"paper's eq. {eq} (criterion: {criterion})",
+                           paper, f"within 15 %: {shown}", verdict))
+    return out
