@@ -122,3 +122,20 @@ def test_a_results_table_alone_is_bulk_simple_shear_and_a_gravity_table_is_refus
     (folder / "sweep.json").write_text('{"cell": {"kind": "plane_shear", "gravity": "slope"}}')
     with pytest.raises(InputError, match="gravity or slope sweep"):
         collapse_points([folder])
+
+
+def test_sizes_of_a_run_config_are_the_mixtures():
+    """One size by Mixture.is_single_size (diameters equal to 1e-9 relative); a phase of
+    fraction 0 holds no grains; a density mixture of one size is mono; a diameter file unknown."""
+    from granmix.rheology.collapse import dispersity
+
+    def config(*phases, **mixture):
+        keys = ("diameter_mm", "fraction", "density")  # density given or left to default
+        return {"mixture": {"phase": [dict(zip(keys, p, strict=False)) for p in phases],
+                            **mixture}}
+
+    assert dispersity(config((5.0, 0.5), (5.0 * (1 + 1e-12), 0.5))) == "mono"
+    assert dispersity(config((5.0, 0.5, 500.0), (5.0, 0.5, 2500.0))) == "mono"
+    assert dispersity(config((2.0, 0.5), (5.0, 0.5))) == "poly"
+    assert dispersity(config((5.0, 1.0), (2.0, 0.0))) == "mono"
+    assert dispersity(config(diameter_file="d.txt")) == "unknown"

@@ -31,6 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from granmix.core.errors import InputError
+from granmix.materials import Mixture, Phase
+from granmix.materials.phase import (
+    DEFAULT_DENSITY,
+    DEFAULT_DIAMETER,
+    DEFAULT_FRICTION,
+    DEFAULT_RESTITUTION,
+)
 from granmix.rheology.calibration_table import classify, reference_values, sweep_mixtures
 from granmix.rheology.quality import PRESSURE_TOLERANCE, run_warnings
 from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
@@ -53,13 +60,33 @@ POINT_COLUMNS = ("geometry", "dispersity", "label", "job", "y", "I", "mu", "phi"
 _MEASURES = ("I", "mu", "phi", "Theta")
 
 
+def config_mixture(config: dict) -> Mixture | None:
+    """The Mixture of a run config's ``[[mixture.phase]]`` tables as ``run.json`` records
+    them (``diameter_mm`` [mm], ``density`` [kg/m^3], ``friction``, ``restitution``,
+    ``fraction`` by volume; a field left out takes :class:`granmix.materials.Phase`'s
+    default). Phases of fraction 0 hold no grains and are left out; the fractions are
+    rescaled to sum to one. None for a mixture without phases (a diameter file)."""
+    tables = ((config or {}).get("mixture") or {}).get("phase") or []
+    tables = [t for t in tables if float(t.get("fraction", 1.0)) > 0]
+    if not tables:
+        return None
+    phases = [Phase(diameter=float(t.get("diameter_mm", DEFAULT_DIAMETER * 1e3)) * 1e-3,
+                    density=float(t.get("density", DEFAULT_DENSITY)),
+                    friction=float(t.get("friction", DEFAULT_FRICTION)),
+                    restitution=float(t.get("restitution", DEFAULT_RESTITUTION)),
+                    name=str(t.get("name", ""))) for t in tables]
+    return Mixture.normalised(phases, [float(t.get("fraction", 1.0)) for t in tables])
+
+
 def dispersity(config: dict) -> str:
-    """``"mono"`` when every phase of a run config's mixture has the same diameter, else
-    ``"poly"`` (the paper's Fig. 9 tells size mixtures from one size; a density or friction
-    mixture of one size is monodisperse)."""
-    phases = ((config or {}).get("mixture") or {}).get("phase") or []
-    sizes = {float(p.get("diameter_mm", 5.0)) for p in phases}
-    return "poly" if len(sizes) > 1 else "mono"
+    """``"mono"`` when a run config's mixture is of one size
+    (:attr:`granmix.materials.Mixture.is_single_size`), else ``"poly"`` (the paper's Fig. 9
+    tells size mixtures from one size; a density or friction mixture of one size is
+    monodisperse); ``"unknown"`` for a mixture read from a diameter file."""
+    mixture = config_mixture(config)
+    if mixture is None:
+        return "unknown"
+    return "mono" if mixture.is_single_size else "poly"
 
 
 def _number(v) -> float:
