@@ -139,3 +139,21 @@ def test_sizes_of_a_run_config_are_the_mixtures():
     assert dispersity(config((2.0, 0.5), (5.0, 0.5))) == "poly"
     assert dispersity(config((5.0, 1.0), (2.0, 0.0))) == "mono"
     assert dispersity(config(diameter_file="d.txt")) == "unknown"
+
+
+def test_scatter_and_mu_prediction_count_the_same_points_within_each_band():
+    """The collapse's mu_pred = mu exp(-r) is the Fig. 8 prediction: on the same points both
+    give the same fractions (mu scaled by 1.03, 1.10, 1.25: within 5 %, 15 %, neither)."""
+    from granmix.rheology.scaling_fits import mu_prediction_stats
+
+    points = synthetic("modified", 0.0, "simple_shear", 4).iloc[:30].copy()
+    points["mu"] *= np.repeat([1.03, 1.10, 1.25], 10)
+    got = {}
+    for law in ("modified", "kim_kamrin"):
+        row = next(r for r in collapse_scatter(points)["rows"]
+                   if r["law"] == law and r["geometry"] == "simple_shear")
+        fig8 = mu_prediction_stats(points["I"], points["mu"], points["Theta"], points["phi"],
+                                   law=law)
+        got[law] = (row["within_5pct"], row["within_15pct"])
+        assert got[law] == (fig8["within_5pct"], fig8["within_15pct"])
+    assert got["modified"] == (pytest.approx(1 / 3), pytest.approx(2 / 3))

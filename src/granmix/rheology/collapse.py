@@ -40,7 +40,13 @@ from granmix.materials.phase import (
 )
 from granmix.rheology.calibration_table import classify, reference_values, sweep_mixtures
 from granmix.rheology.quality import PRESSURE_TOLERANCE, run_warnings
-from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
+from granmix.rheology.scaling_fits import (
+    PAPER_CUBICS,
+    SCALING_LAWS,
+    band_fractions,
+    cubic,
+    scaled_stress_ratio,
+)
 from granmix.snapshots.atomic import read_json_object
 
 #: Analysis mode of ``summary.json`` -> geometry of the collapse (the Lees-Edwards box is
@@ -53,8 +59,6 @@ GEOMETRY_NAMES = {"simple_shear": "simple shear", "gravity": "shear with gravity
 DISPERSITIES = ("mono", "poly", "unknown")  # unknown: a results table without sweep.json
 #: A bin yields measurably when its I exceeds this many standard errors of I.
 YIELD_SIGNIFICANCE = 2.0
-#: The bands of the paper's Fig. 8: |mu_pred / mu - 1| within 5 % and 15 %.
-WITHIN = (0.05, 0.15)
 POINT_COLUMNS = ("geometry", "dispersity", "label", "job", "y", "I", "mu", "phi", "Theta",
                  "I_stderr", "mu_stderr", "phi_stderr", "Theta_stderr", "flagged")
 _MEASURES = ("I", "mu", "phi", "Theta")
@@ -266,12 +270,8 @@ def scatter_stats(residuals) -> dict:
     """n, rms of the ln residuals, and the fractions within 5 % and 15 % (module docstring);
     None values for no point."""
     r = np.asarray(residuals, float)
-    if r.size == 0:
-        return {"n": 0, "rms_ln": None, "within_5pct": None, "within_15pct": None}
-    rel = np.abs(np.exp(-r) - 1.0)
-    return {"n": int(r.size), "rms_ln": float(np.sqrt(np.mean(r * r))),
-            "within_5pct": float(np.mean(rel <= WITHIN[0])),
-            "within_15pct": float(np.mean(rel <= WITHIN[1]))}
+    rms = float(np.sqrt(np.mean(r * r))) if r.size else None
+    return {"n": int(r.size), "rms_ln": rms, **band_fractions(np.abs(np.exp(-r) - 1.0))}
 
 
 def _require(points, columns) -> None:

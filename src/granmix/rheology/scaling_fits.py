@@ -170,6 +170,17 @@ def fit_scaling(I, mu, Theta, phi=None, *, law: str = "modified",
                       inflate=inflate)
 
 
+#: The bands of the paper's Fig. 8 (its red and black lines): |mu_pred / mu - 1| <= 5 %, 15 %.
+FIG8_BANDS = {"within_5pct": 0.05, "within_15pct": 0.15}
+
+
+def band_fractions(abs_rel_error) -> dict:
+    """The fraction of points whose |mu_pred / mu - 1| lies within each of :data:`FIG8_BANDS`
+    (``within_5pct``, ``within_15pct``); None values for no point."""
+    e = np.asarray(abs_rel_error, float)
+    return {key: (float(np.mean(e <= q)) if e.size else None) for key, q in FIG8_BANDS.items()}
+
+
 def mu_prediction_stats(I, mu, Theta, phi=None, *, law: str = "modified", coeffs=None,
                         p: float = SCALING_EXPONENT, mu_max: float | None = None) -> dict:
     """How well mu predicted from (I, Theta[, phi]) by a scaling law matches the measured mu.
@@ -201,10 +212,9 @@ def mu_prediction_stats(I, mu, Theta, phi=None, *, law: str = "modified", coeffs
     keep = np.ones(I.size, bool) if mu_max is None else mu < mu_max
     err = np.abs(pred[keep] / mu[keep] - 1.0)
     if err.size == 0:
-        return {"n": 0, "within_5pct": None, "within_15pct": None,
-                "median_abs_rel_error": None, "max_abs_rel_error": None, "mu_max": mu_max}
-    return {"n": int(err.size), "within_5pct": float(np.mean(err <= 0.05)),
-            "within_15pct": float(np.mean(err <= 0.15)),
+        return {"n": 0, **band_fractions(err), "median_abs_rel_error": None,
+                "max_abs_rel_error": None, "mu_max": mu_max}
+    return {"n": int(err.size), **band_fractions(err),
             "median_abs_rel_error": float(np.median(err)),
             "max_abs_rel_error": float(np.max(err)), "mu_max": mu_max}
 
