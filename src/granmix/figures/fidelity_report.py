@@ -71,8 +71,8 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|")
 
 
-def _verdict_lines(rows: list[Verdict]) -> list[str]:
-    return ["| result | paper | granmix [95 % CI] | verdict |", "|---|---|---|---|"] + [
+def _verdict_lines(rows: list[Verdict], granmix: str = "granmix [95 % CI]") -> list[str]:
+    return [f"| result | paper | {granmix} | verdict |", "|---|---|---|---|"] + [
         f"| {_cell(r.result)} | {_cell(r.paper)} | {_cell(r.granmix)} | {_cell(r.verdict)} |"
         for r in rows]
 
@@ -134,7 +134,7 @@ def collapse_section(points, drawn: list[Path], rel: str) -> tuple[list[str], li
             lines.append(f"| {GEOMETRY_NAMES[r['geometry']]} | {r['dispersity']} | {eq} | "
                          f"{r['n']} | {r['rms_ln']:.3f} | {_percent(r['within_5pct'])} | "
                          f"{_percent(r['within_15pct'])} | {'yes' if on else 'no'} |")
-    lines += ["", *_verdict_lines(verdicts), ""]
+    lines += ["", *_verdict_lines(verdicts, "granmix"), ""]
     for path in drawn:
         lines += ["**Fig. 9: (a) mu Theta^(1/6), (b) mu Theta^(1/6) / phi^2 against I, the "
                   "paper's cubics red; grey: runs with warnings, not counted**", "",
