@@ -122,3 +122,38 @@ def test_a_results_table_alone_is_bulk_simple_shear_and_a_gravity_table_is_refus
     (folder / "sweep.json").write_text('{"cell": {"kind": "plane_shear", "gravity": "slope"}}')
     with pytest.raises(InputError, match="gravity or slope sweep"):
         collapse_points([folder])
+
+
+def test_sizes_of_a_run_config_are_the_mixtures():
+    """One size by Mixture.is_single_size (diameters equal to 1e-9 relative); a phase of
+    fraction 0 holds no grains; a density mixture of one size is mono; a diameter file unknown."""
+    from granmix.rheology.collapse import dispersity
+
+    def config(*phases, **mixture):
+        keys = ("diameter_mm", "fraction", "density")  # density given or left to default
+        return {"mixture": {"phase": [dict(zip(keys, p, strict=False)) for p in phases],
+                            **mixture}}
+
+    assert dispersity(config((5.0, 0.5), (5.0 * (1 + 1e-12), 0.5))) == "mono"
+    assert dispersity(config((5.0, 0.5, 500.0), (5.0, 0.5, 2500.0))) == "mono"
+    assert dispersity(config((2.0, 0.5), (5.0, 0.5))) == "poly"
+    assert dispersity(config((5.0, 1.0), (2.0, 0.0))) == "mono"
+    assert dispersity(config(diameter_file="d.txt")) == "unknown"
+
+
+def test_scatter_and_mu_prediction_count_the_same_points_within_each_band():
+    """The collapse's mu_pred = mu exp(-r) is the Fig. 8 prediction: on the same points both
+    give the same fractions (mu scaled by 1.03, 1.10, 1.25: within 5 %, 15 %, neither)."""
+    from granmix.rheology.scaling_fits import mu_prediction_stats
+
+    points = synthetic("modified", 0.0, "simple_shear", 4).iloc[:30].copy()
+    points["mu"] *= np.repeat([1.03, 1.10, 1.25], 10)
+    got = {}
+    for law in ("modified", "kim_kamrin"):
+        row = next(r for r in collapse_scatter(points)["rows"]
+                   if r["law"] == law and r["geometry"] == "simple_shear")
+        fig8 = mu_prediction_stats(points["I"], points["mu"], points["Theta"], points["phi"],
+                                   law=law)
+        got[law] = (row["within_5pct"], row["within_15pct"])
+        assert got[law] == (fig8["within_5pct"], fig8["within_15pct"])
+    assert got["modified"] == (pytest.approx(1 / 3), pytest.approx(2 / 3))

@@ -3,7 +3,9 @@
 Points (docs/collapse.md#the-points), one row each, from finished runs (``run.json`` complete
 and ``summary.json`` from ``granmix cg``):
 
-- simple shear (plane shear without gravity, and the Lees-Edwards box): the run's bulk value;
+- simple shear (plane shear without gravity, and the Lees-Edwards box): the run's bulk value
+  (also from a results table, :func:`table_points`, or from the reference-grain sweeps of a
+  campaign table, :func:`campaign_points`);
 - gravity and slope: one point per analysed y bin (``summary["local"]``: the bins farther than
   the wall exclusion, default 3 D43, from both plates; the slope keeps only the bottom half of
   the bed, as the paper does), and only the bins that yield measurably, ``I > 0`` and
@@ -29,8 +31,22 @@ from pathlib import Path
 import numpy as np
 
 from granmix.core.errors import InputError
+from granmix.materials import Mixture, Phase
+from granmix.materials.phase import (
+    DEFAULT_DENSITY,
+    DEFAULT_DIAMETER,
+    DEFAULT_FRICTION,
+    DEFAULT_RESTITUTION,
+)
+from granmix.rheology.calibration_table import classify, reference_values, sweep_mixtures
 from granmix.rheology.quality import PRESSURE_TOLERANCE, run_warnings
-from granmix.rheology.scaling_fits import PAPER_CUBICS, SCALING_LAWS, cubic, scaled_stress_ratio
+from granmix.rheology.scaling_fits import (
+    PAPER_CUBICS,
+    SCALING_LAWS,
+    band_fractions,
+    cubic,
+    scaled_stress_ratio,
+)
 from granmix.snapshots.atomic import read_json_object
 
 #: Analysis mode of ``summary.json`` -> geometry of the collapse (the Lees-Edwards box is
@@ -38,23 +54,43 @@ from granmix.snapshots.atomic import read_json_object
 GEOMETRY_OF_MODE = {"simple_shear": "simple_shear", "lees_edwards": "simple_shear",
                     "gravity": "gravity", "slope": "slope"}
 GEOMETRIES = ("simple_shear", "gravity", "slope")
+GEOMETRY_NAMES = {"simple_shear": "simple shear", "gravity": "shear with gravity",
+                  "slope": "slope"}  # the paper's names (Fig. 9's caption)
 DISPERSITIES = ("mono", "poly", "unknown")  # unknown: a results table without sweep.json
 #: A bin yields measurably when its I exceeds this many standard errors of I.
 YIELD_SIGNIFICANCE = 2.0
-#: The bands of the paper's Fig. 8: |mu_pred / mu - 1| within 5 % and 15 %.
-WITHIN = (0.05, 0.15)
 POINT_COLUMNS = ("geometry", "dispersity", "label", "job", "y", "I", "mu", "phi", "Theta",
                  "I_stderr", "mu_stderr", "phi_stderr", "Theta_stderr", "flagged")
 _MEASURES = ("I", "mu", "phi", "Theta")
 
 
+def config_mixture(config: dict) -> Mixture | None:
+    """The Mixture of a run config's ``[[mixture.phase]]`` tables as ``run.json`` records
+    them (``diameter_mm`` [mm], ``density`` [kg/m^3], ``friction``, ``restitution``,
+    ``fraction`` by volume; a field left out takes :class:`granmix.materials.Phase`'s
+    default). Phases of fraction 0 hold no grains and are left out; the fractions are
+    rescaled to sum to one. None for a mixture without phases (a diameter file)."""
+    tables = ((config or {}).get("mixture") or {}).get("phase") or []
+    tables = [t for t in tables if float(t.get("fraction", 1.0)) > 0]
+    if not tables:
+        return None
+    phases = [Phase(diameter=float(t.get("diameter_mm", DEFAULT_DIAMETER * 1e3)) * 1e-3,
+                    density=float(t.get("density", DEFAULT_DENSITY)),
+                    friction=float(t.get("friction", DEFAULT_FRICTION)),
+                    restitution=float(t.get("restitution", DEFAULT_RESTITUTION)),
+                    name=str(t.get("name", ""))) for t in tables]
+    return Mixture.normalised(phases, [float(t.get("fraction", 1.0)) for t in tables])
+
+
 def dispersity(config: dict) -> str:
-    """``"mono"`` when every phase of a run config's mixture has the same diameter, else
-    ``"poly"`` (the paper's Fig. 9 tells size mixtures from one size; a density or friction
-    mixture of one size is monodisperse)."""
-    phases = ((config or {}).get("mixture") or {}).get("phase") or []
-    sizes = {float(p.get("diameter_mm", 5.0)) for p in phases}
-    return "poly" if len(sizes) > 1 else "mono"
+    """``"mono"`` when a run config's mixture is of one size
+    (:attr:`granmix.materials.Mixture.is_single_size`), else ``"poly"`` (the paper's Fig. 9
+    tells size mixtures from one size; a density or friction mixture of one size is
+    monodisperse); ``"unknown"`` for a mixture read from a diameter file."""
+    mixture = config_mixture(config)
+    if mixture is None:
+        return "unknown"
+    return "mono" if mixture.is_single_size else "poly"
 
 
 def _number(v) -> float:
@@ -116,9 +152,10 @@ def has_runs(folder) -> bool:
     return bool(_run_folders(Path(folder)))
 
 
-def finished_runs(folders):
+def finished_runs(folders, *, field: str = "DIR"):
     """(run folder, run.json, summary.json) of every finished run under ``folders`` (run,
-    sweep or campaign folders); refuses a folder without one."""
+    sweep or campaign folders); refuses a folder without one (``field``: the argument or
+    option that named it, for the message)."""
     out = []
     for folder in map(Path, folders):
         found = []
@@ -128,7 +165,7 @@ def finished_runs(folders):
             if info and info.get("complete") and summary:
                 found.append((run, info, summary))
         if not found:
-            raise InputError("DIR", str(folder), "a run, sweep or campaign folder with at least "
+            raise InputError(field, str(folder), "a run, sweep or campaign folder with at least "
                                                  "one finished run (run.json and summary.json)")
         out.extend(found)
     return out
@@ -138,7 +175,16 @@ def _has_table(folder: Path) -> bool:
     return any((folder / n).is_file() for n in ("results.parquet", "results.csv"))
 
 
-def table_points(folder: Path) -> list[dict]:
+def _bulk_point(rec, *, sizes: str, label: str) -> dict | None:
+    """The simple-shear point of one results or campaign table row; None when unusable."""
+    row = {"geometry": "simple_shear", "dispersity": sizes, "label": label,
+           "job": str(rec.get("job", "")), "y": math.nan, "flagged": bool(run_warnings(rec))}
+    for k in _MEASURES:
+        row[k], row[f"{k}_stderr"] = _number(rec.get(k)), _number(rec.get(f"{k}_stderr"))
+    return row if _usable(row) else None
+
+
+def table_points(folder: Path, *, field: str = "DIR") -> list[dict]:
     """Bulk simple-shear points of a folder that holds only a results table (``results.csv``
     or ``.parquet``, no run folders). A results table holds one bulk value per run: it serves
     simple shear only. With the folder's ``sweep.json`` the cell is checked (a gravity or
@@ -153,35 +199,61 @@ def table_points(folder: Path) -> list[dict]:
     if sweep:
         cell = sweep.get("cell") or {}
         if cell.get("kind") != "lees_edwards" and cell.get("gravity", "none") != "none":
-            raise InputError("DIR", str(folder), "the run folders of a gravity or slope sweep "
+            raise InputError(field, str(folder), "the run folders of a gravity or slope sweep "
                                                  "(its points are per-bin values of runs/*/"
                                                  "summary.json, not the results table)")
         sizes = dispersity(sweep) if (sweep.get("mixture") or {}).get("phase") else sizes
+    rows = (_bulk_point(rec, sizes=sizes, label=str(rec.get("label") or folder.name))
+            for rec in table.to_dict("records"))
+    return [row for row in rows if row is not None]
+
+
+def campaign_points(table):
+    """Simple-shear points of a campaign table (docs/collapse.md#in-the-fidelity-report): one
+    bulk point per run of every sweep of the reference grains, of one size or several.
+
+    The paper's Fig. 9 sets (5 mm, 2-5 mm, 2-3-5 mm) differ from its reference grains in size
+    only; the reference friction and density are the calibration's
+    (:func:`granmix.rheology.calibration_table.reference_values`). Sizes from each sweep's
+    phases (:attr:`granmix.materials.mixture.Mixture.is_single_size`). Returns a DataFrame
+    with :data:`POINT_COLUMNS` (no rows without a reference).
+    """
+    import pandas as pd
+
+    sweeps = classify(table)
+    mu_ref, rho_ref = reference_values(sweeps)
+    mixtures = sweep_mixtures(table, sweeps)
     rows = []
-    for rec in table.to_dict("records"):
-        row = {"geometry": "simple_shear", "dispersity": sizes,
-               "label": str(rec.get("label") or folder.name), "job": str(rec.get("job", "")),
-               "y": math.nan, "flagged": bool(run_warnings(rec))}
-        for k in _MEASURES:
-            row[k], row[f"{k}_stderr"] = _number(rec.get(k)), _number(rec.get(f"{k}_stderr"))
-        if _usable(row):
-            rows.append(row)
-    return rows
+    for s in sweeps:
+        if s.family not in ("monodisperse", "size_mixture") or mu_ref is None \
+                or not (_same(s.friction, mu_ref) and _same(s.density, rho_ref)):
+            continue
+        sizes = "mono" if mixtures[s.label].is_single_size else "poly"
+        for rec in table.iloc[list(s.rows)].to_dict("records"):
+            row = _bulk_point(rec, sizes=sizes, label=s.label)
+            if row is not None:
+                rows.append(row)
+    return pd.DataFrame(rows, columns=list(POINT_COLUMNS))
 
 
-def collapse_points(folders):
+def _same(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * max(1.0, abs(b))  # NaN (several values) is never the same
+
+
+def collapse_points(folders, *, field: str = "DIR"):
     """Every collapse point of the finished runs under ``folders`` (run, sweep or campaign
     folders; a folder with only a results table gives its rows, :func:`table_points`), as a
-    pandas DataFrame with :data:`POINT_COLUMNS`."""
+    pandas DataFrame with :data:`POINT_COLUMNS`; ``field`` names the folders' argument or
+    option in a refusal."""
     import pandas as pd
 
     rows, with_runs = [], []
     for folder in map(Path, folders):
         if not has_runs(folder) and _has_table(folder):
-            rows.extend(table_points(folder))
+            rows.extend(table_points(folder, field=field))
         else:
             with_runs.append(folder)
-    for run, info, summary in finished_runs(with_runs):
+    for run, info, summary in finished_runs(with_runs, field=field):
         rows.extend(run_points(summary, info, job=run.name))
     return pd.DataFrame(rows, columns=list(POINT_COLUMNS))
 
@@ -198,12 +270,8 @@ def scatter_stats(residuals) -> dict:
     """n, rms of the ln residuals, and the fractions within 5 % and 15 % (module docstring);
     None values for no point."""
     r = np.asarray(residuals, float)
-    if r.size == 0:
-        return {"n": 0, "rms_ln": None, "within_5pct": None, "within_15pct": None}
-    rel = np.abs(np.exp(-r) - 1.0)
-    return {"n": int(r.size), "rms_ln": float(np.sqrt(np.mean(r * r))),
-            "within_5pct": float(np.mean(rel <= WITHIN[0])),
-            "within_15pct": float(np.mean(rel <= WITHIN[1]))}
+    rms = float(np.sqrt(np.mean(r * r))) if r.size else None
+    return {"n": int(r.size), "rms_ln": rms, **band_fractions(np.abs(np.exp(-r) - 1.0))}
 
 
 def _require(points, columns) -> None:
