@@ -167,7 +167,8 @@ def test_quick_profile_shrinks_every_paper_config_the_same_way(path):
 
 def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
     """The sets the reproduction needs, each as 6 log-spaced I over 3e-3..0.5 in a cube box,
-    the mixture and the pressure untouched, and the sampling window (3 strain for one size)."""
+    the mixture and the pressure untouched, and the sampling window (one size: 3 strain, 12 at
+    I >= 0.1; size mixtures 1)."""
     from granmix.campaign.profiles import REDUCED_SWEEPS, profile_includes
 
     stems = {p.stem for p in PAPER.glob("*.toml")}
@@ -188,7 +189,10 @@ def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
             assert c["cell"]["length_x"] == c["cell"]["length_z"] == c["cell"]["bed_height"]
             assert c["mixture"] == before["mixture"]
             assert c["state"]["pressure"] == before["state"]["pressure"]
-            assert c["sampling"]["window_strain"] == (3.0 if stem.startswith("1a") else 1.0)
+            one_size = stem.startswith("1a")
+            high = c["state"]["inertial_number"] >= 0.1
+            assert c["sampling"]["window_strain"] == (
+                (12.0 if high else 3.0) if one_size else 1.0)
         assert changes["cell"][0]["kind"] == "plane_shear"
     mono = apply_profile(load_sweep_config(PAPER / "1a_density_1050.toml"), "reduced")[0]
     bi = apply_profile(load_sweep_config(PAPER / "2a_bidisperse_2-5mm.toml"), "reduced")[0]

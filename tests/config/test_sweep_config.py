@@ -1,5 +1,7 @@
 """Sweep configs: points, names carrying a config hash, validation of every point up front."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -60,8 +62,22 @@ def test_speeds_override_a_drive_in_the_base_state():
     assert all(c.state.inertial_number is None for _, c in s.run_configs())
 
 
+def test_window_strains_set_each_points_window_and_only_its_job_name_changes():
+    base = {"sweep": {"inertial_numbers": [0.01, 0.5]}, "sampling": {"window_strain": 3.0}}
+    plain = SweepConfig.from_dict(base).run_configs()
+    longer = SweepConfig.from_dict(
+        {**base, "sweep": {**base["sweep"], "window_strains": [3.0, 12.0]}}).run_configs()
+    assert [c.sampling.window_strain for _, c in longer] == [3.0, 12.0]
+    assert longer[0][0] == plain[0][0] and longer[1][0] != plain[1][0]
+
+
 @pytest.mark.parametrize("data, needle", [
     ({"sweep": {"top_speeds": [-1.0]}}, "sweep."),
+    ({"sweep": {"inertial_numbers": [0.1, 0.2], "window_strains": [1.0]}},
+     "sweep.window_strains: 1 values for 2 state points"),
+    ({"sweep": {"inertial_numbers": [0.1], "window_strains": [0.0]}}, "window_strains"),
+    ({"sweep": {"inertial_numbers": [0.1], "window_strains": [1.0]},
+      "sampling": {"window_time": 1.0}}, "window_strain or window_time"),
     ({"sweep": {"inertial_numbers": [0.1], "top_speeds": [1.0]}}, "exactly one"),
     ({"sweep": {"inertial_numbers": [0.1]}, "cell": {"bed_height": 1.0}}, "cell.bed_height"),
 ])
@@ -98,3 +114,21 @@ def test_a_chain_it_cannot_run_is_refused_in_one_line_naming_the_field(data, pro
         SweepConfig.from_dict(data, "s.toml")
     assert str(info.value).count("\n") == 0
     assert str(info.value).startswith("s.toml: sweep.chain: ") and problem in str(info.value)
+
+
+def test_committed_jobs_keep_their_names_under_this_version():
+    """A committed job's folder name is the hash of its config as resolved by this version:
+    an option added later leaves existing jobs complete (config.run.LATER_OPTIONS)."""
+    from pathlib import Path
+
+    from granmix.config.run import RunConfig
+    from granmix.config.sweep import _config_hash
+
+    root = Path(__file__).resolve().parents[2] / "campaigns" / "paper" / "results" / "reduced"
+    runs = sorted(root.glob("sweeps/2a_bidisperse_3-5mm/runs/*/run.json"))
+    assert runs, "the committed reduced campaign"
+    for path in runs:
+        config = json.loads(path.read_text())["config"]
+        resolved = RunConfig.model_validate(config).resolved()
+        assert "match_inertial_number" in resolved["protocol"]  # the option exists now...
+        assert path.parent.name.endswith(_config_hash(resolved))  # ... and the name holds

@@ -101,6 +101,11 @@ REDUCED_SAMPLING = {"interval_strain": 0.05, "window_strain": 1.0}
 # about a smooth law was 1.5-2.5x the block-averaged errors the points reported (too few frames
 # to estimate them), and the one-size sets are the cheap ones.
 REDUCED_WINDOW_ONE_SIZE = 3.0  # [strain]
+# ... and 12 strain at I >= 0.1, where a strain costs the fewest steps (steps per strain ~ 1/I)
+# and phi fluctuates most: with 3 strain its block errors there were up to 0.005, the size of
+# the tolerance the calibrated laws are judged by.
+REDUCED_HIGH_I = 0.1
+REDUCED_WINDOW_HIGH_I = 12.0  # [strain]
 
 
 def profile_includes(profile: str, stem: str) -> bool:
@@ -120,10 +125,14 @@ def _reduced(sweep: SweepConfig) -> tuple[SweepConfig, dict]:
         sampling["window_strain"] = REDUCED_WINDOW_ONE_SIZE
     base = {**copy.deepcopy(sweep.base), "cell": cell, "protocol": dict(REDUCED_PROTOCOL),
             "sampling": sampling}
-    changes = {"sweep": [sweep.sweep.model_dump(exclude_none=True), {"log_range": REDUCED_I}],
+    spec = {"log_range": dict(REDUCED_I)}
+    if one_size:
+        points = np.geomspace(REDUCED_I["start"], REDUCED_I["stop"], REDUCED_I["num"])
+        spec["window_strains"] = [REDUCED_WINDOW_HIGH_I if I >= REDUCED_HIGH_I
+                                  else REDUCED_WINDOW_ONE_SIZE for I in points]
+    changes = {"sweep": [sweep.sweep.model_dump(exclude_none=True), dict(spec)],
                "cell": [resolved["cell"], cell], "protocol": [resolved["protocol"],
                REDUCED_PROTOCOL], "sampling": [resolved["sampling"], sampling]}
-    spec = {"log_range": dict(REDUCED_I)}
     if sweep.sweep.label:
         spec["label"] = sweep.sweep.label
     return SweepConfig.from_dict({"sweep": spec, **base}, "reduced profile"), changes

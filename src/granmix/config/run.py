@@ -8,6 +8,7 @@ writes its resolved config (every default filled in) into ``run.json``.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Literal
 
@@ -260,6 +261,22 @@ class RunConfig(_Section):
     def resolved(self) -> dict:
         """The config with every default filled in, JSON-ready."""
         return self.model_dump(mode="json", by_alias=True)
+
+
+#: Options added after results were committed whose default is the behaviour before them: at
+#: that default they are left out of a job's identity (its folder hash, the resume check), so
+#: existing job folders keep their names and stay complete.
+LATER_OPTIONS = {("protocol", "match_inertial_number"): False}
+
+
+def job_identity(resolved: dict) -> dict:
+    """A resolved run config as a job is identified by: ``LATER_OPTIONS`` at their default
+    dropped (a copy; the input is left alone)."""
+    out = json.loads(json.dumps(resolved))
+    for (section, key), default in LATER_OPTIONS.items():
+        if out.get(section, {}).get(key, default) == default:
+            out.get(section, {}).pop(key, None)
+    return out
 
 
 def load_run_config(path: str | Path) -> RunConfig:

@@ -23,7 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from granmix.config.errors import format_validation_error
 from granmix.config.mixture import ConfigFileError, read_toml
-from granmix.config.run import RunConfig
+from granmix.config.run import RunConfig, job_identity
 
 
 class LogRange(BaseModel):
@@ -43,6 +43,9 @@ class SweepSpec(BaseModel):
     top_speeds: list[float] | None = Field(None, description="top-plate speeds [m/s]")
     log_range: LogRange | None = Field(None, description="log-spaced inertial numbers")
     label: str = Field("", description="name of the mixture in tables and figures")
+    window_strains: list[float] | None = Field(None, description=(
+        "sampling window of each state point [strain], in the order of the points (log_range: "
+        "ascending I); replaces sampling.window_strain point by point"))
     chain: bool = Field(False, description=(
         "start each state point from the final (steady) state of its neighbour instead of a "
         "freshly compacted packing, from the highest inertial number (top speed) down; the "
@@ -54,7 +57,7 @@ class SweepSpec(BaseModel):
                                          self.log_range)]
         if sum(given) != 1:
             raise ValueError("give exactly one of inertial_numbers, top_speeds or log_range")
-        for name in ("inertial_numbers", "top_speeds"):
+        for name in ("inertial_numbers", "top_speeds", "window_strains"):
             vals = getattr(self, name)
             if vals is not None and (not vals or any(not (v > 0) for v in vals)):
                 raise ValueError(f"{name} must be a non-empty list of numbers > 0")
@@ -80,7 +83,7 @@ class SweepSpec(BaseModel):
 def _config_hash(resolved: dict, start: str | None = None) -> str:
     """Short hash of what a job computes: the checkpoint cadence does not change the result;
     a chained job's start (its neighbour's job name, "" for the chain's first) does."""
-    physics = {k: v for k, v in resolved.items() if k != "checkpoint"}
+    physics = {k: v for k, v in job_identity(resolved).items() if k != "checkpoint"}
     if start is not None:
         physics["chained_from"] = start
     return hashlib.sha256(json.dumps(physics, sort_keys=True).encode()).hexdigest()[:10]
@@ -138,13 +141,20 @@ class SweepConfig(BaseModel):
         is left out of the hash: it does not change the result).
         """
         key, values = self.sweep.drive()
+        windows = self.sweep.window_strains or [None] * len(values)
+        if len(windows) != len(values):
+            raise ConfigFileError(Path(source), [
+                f"{source}: sweep.window_strains: {len(windows)} values for {len(values)} "
+                "state points: give one window per point"])
         cfgs = []
-        for v in values:
+        for v, window in zip(values, windows, strict=True):
             data = json.loads(json.dumps(self.base))
             state = {kk: vv for kk, vv in data.get("state", {}).items()
                      if kk not in ("inertial_number", "top_speed")}
             state[key] = float(v)
             data["state"] = state
+            if window is not None:
+                data["sampling"] = {**data.get("sampling", {}), "window_strain": float(window)}
             try:
                 cfg = RunConfig.model_validate(data)
             except ValidationError as exc:

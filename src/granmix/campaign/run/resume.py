@@ -4,7 +4,6 @@ counted."""
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
@@ -15,13 +14,15 @@ from granmix.campaign.run.checkpoint import (
     discard_temporaries,
     newest_valid_checkpoint,
 )
+from granmix.config.run import job_identity
 from granmix.core.errors import InputError
 from granmix.snapshots import OutputPathError, SnapshotWriter, open_snapshots
 
 
 def comparable_config(config: dict) -> dict:
-    """A resolved run config without what may change on resume (checkpoint cadence, threads)."""
-    config = json.loads(json.dumps(config))
+    """A resolved run config without what may change on resume (checkpoint cadence, threads)
+    and as jobs are identified (:func:`granmix.config.run.job_identity`)."""
+    config = job_identity(config)
     config.pop("checkpoint", None)
     config.get("engine", {}).pop("threads", None)
     return config
