@@ -165,10 +165,17 @@ def _campaign_facts(campaign_dir: Path, table) -> list[str]:
     if st is not None:
         wall = st.get("wall_seconds")
         if wall is not None:
-            facts.append(f"- campaign wall time (this command's session, all workers): "
-                         f"{wall / 3600:.2f} h")
+            facts.append(f"- campaign wall time of its last session (all workers; a resumed "
+                         f"campaign ran only its new jobs there): {wall / 3600:.2f} h")
         if st.get("failed"):
             facts.append(f"- failed jobs: {', '.join(st['failed'])}")
+    records = ([read_json_object(campaign_dir / "sweeps" / stem / "runs" / job / "run.json")
+                for stem, job in zip(table["sweep_config"], table["job"], strict=True)]
+               if {"sweep_config", "job"} <= set(table.columns) else [])
+    walls = [r.get("wall_time") for r in records if r is not None]
+    if walls and all(isinstance(w, (int, float)) for w in walls):
+        facts.append(f"- the runs' own wall times summed (one core each, whichever session ran "
+                     f"them): {sum(walls) / 3600:.2f} core-hours")
     if "steady" in table:
         unsteady = table[~table["steady"].astype(bool)]
         facts.append(f"- runs not steady (kept, flagged): {len(unsteady)}")
