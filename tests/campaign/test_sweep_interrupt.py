@@ -105,8 +105,8 @@ def _interrupt(config, out, signum, to_group, wait_for_all=True):
 
 
 def _chain(config, out, reference, stops):
-    """Stop and resume a 2-job sweep once per entry of ``stops``. Every stop must catch a
-    running job; a job may finish between the stop request and its next safe point (a resumed
+    """Stop and resume a 2-job sweep once per entry of ``stops``. The first stop must catch both
+    jobs running; a job may finish between the stop request and its next safe point (a resumed
     job near its end), or not have started yet, so each job is checked against the stops that
     caught it running (a new checkpoint step): its last
     checkpoint step is where run.json says it resumed, its restarts the stops that caught it."""
@@ -120,7 +120,13 @@ def _chain(config, out, reference, stops):
         assert "Traceback" not in "\n".join(lines)
         steps = {m[1]: int(m[2]) for m in
                  (re.match(r"\s+(\S+): checkpoint at step (\d+)", ln) for ln in lines) if m}
-        assert steps, lines
+        # The first stop comes while both jobs run. A later one waits for one job's new
+        # checkpoint only: both may reach their end before the stop reaches them (seen on CI:
+        # "stopped cleanly" with no job to checkpoint); the counts below then stay as they are.
+        assert steps or k > 0, lines
+        if not steps:  # then no job was left to stop: both are complete
+            for name, _ in load_sweep_config(config).run_configs():
+                assert json.loads((out / "runs" / name / "run.json").read_text())["complete"]
         for job, step in steps.items():
             # A job the stop found not yet started in this session (its worker still starting)
             # reports its earlier checkpoint: that stop did not catch it running.
