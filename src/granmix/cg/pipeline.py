@@ -25,7 +25,8 @@ DEFAULT_N_BINS = 50
 
 
 def profile_frames(frames: Iterable, *, cutoff: float, n_bins: int = DEFAULT_N_BINS,
-                   y_range: tuple[float, float] | None = None) -> CoarseGrainer:
+                   y_range: tuple[float, float] | None = None,
+                   phases: bool | None = None) -> CoarseGrainer:
     """Coarse-grain every frame onto one y-grid, keeping each frame's fields.
 
     Parameters
@@ -38,12 +39,15 @@ def profile_frames(frames: Iterable, *, cutoff: float, n_bins: int = DEFAULT_N_B
     y_range : (float, float), optional
         [m]; default the first frame's box height (a Lees-Edwards box whose height changes is
         still handled: the grid stays fixed and the kernel sums see the current images).
+    phases : bool, optional
+        Also each phase's share (:class:`CoarseGrainer`'s ``phases``; default: for a mixture).
     """
     cg = None
     for frame in frames:
         if cg is None:
             lo, hi = y_range if y_range is not None else (frame.box.lo[1], frame.box.hi[1])
-            cg = CoarseGrainer(YGrid(lo, hi, n_bins), cutoff=cutoff, keep_frames=True)
+            cg = CoarseGrainer(YGrid(lo, hi, n_bins), cutoff=cutoff, keep_frames=True,
+                               phases=phases)
         cg.compute(frame)
     if cg is None:
         raise InputError("frames", "none", "at least one snapshot")

@@ -29,8 +29,6 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from granmix.cg.fields import frame_fields
-from granmix.cg.grids import YGrid
 from granmix.cg.pipeline import (
     DEFAULT_CUTOFF_D43,
     DEFAULT_N_BINS,
@@ -187,6 +185,24 @@ def _entry(value, stderr, converged=None) -> dict:
     return out
 
 
+def _analysed_region(cg, mode: str, wall_exclusion: float):
+    """(bin heights y [m], analysed-bin mask, bottom_y, top_y) of a CoarseGrainer's grid; the
+    walls are their means over the frames (None without walls)."""
+    y = cg.grid.points
+    bottom, top = cg.mean_wall("bottom_y"), cg.mean_wall("top_y")
+    return y, analysis_mask(y, mode, bottom, top, wall_exclusion), bottom, top
+
+
+def _frame_series(cg) -> tuple[dict, np.ndarray]:
+    """Every frame's fields, stacked (n_frames, ...), and each frame's x velocity per bin
+    (momentum / density; NaN in empty bins)."""
+    series = {n: cg.frame_series(n) for n in ("rho", "phi", "momentum", "kinetic_stress",
+                                              "contact_stress")}
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vx_t = np.where(series["rho"] > 0, series["momentum"][..., 0] / series["rho"], np.nan)
+    return series, vx_t
+
+
 def _bulk_series(y, mask, series: dict, vx_t, d43: float, rho_s: float) -> dict:
     """Every measure of the bulk, frame by frame: each frame's fields averaged over the
     analysed bins, its shear rate from a line through them (the series block-averaged)."""
@@ -211,14 +227,9 @@ def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.
         Distance from each wall left out [m].
     """
     d43, rho_s = float(attrs["D43"]), float(attrs["rho_s"])
-    y = cg.grid.points
-    bottom, top = cg.mean_wall("bottom_y"), cg.mean_wall("top_y")
-    mask = analysis_mask(y, mode, bottom, top, wall_exclusion)
-    series = {n: cg.frame_series(n) for n in ("rho", "phi", "momentum", "kinetic_stress",
-                                              "contact_stress")}
-    rho_t, mom_t = series["rho"], series["momentum"]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        vx_t = np.where(rho_t > 0, mom_t[..., 0] / rho_t, np.nan)
+    y, mask, bottom, top = _analysed_region(cg, mode, wall_exclusion)
+    series, vx_t = _frame_series(cg)
+    rho_t = series["rho"]
     vx = cg.velocity[:, 0]
 
     # profiles: time-averaged fields, local gradient; per-bin errors from per-frame measures
@@ -337,17 +348,10 @@ def snapshot_bulk(frame, attrs: dict) -> dict:
     after each snapshot (docs/protocol.md#sampling-to-a-target-error). {measure: value}."""
     cutoff, n_bins, exclusion, mode = _analysis_settings(attrs, None, None, None, None)
     d43, rho_s = float(attrs["D43"]), float(attrs["rho_s"])
-    grid = YGrid(frame.box.lo[1], frame.box.hi[1], n_bins)
-    fields = frame_fields(frame, grid, cutoff * d43)
-    walls = frame.walls or {}
-    bottom, top = (float(np.asarray(walls[k]).reshape(-1)[0]) if k in walls else None
-                   for k in ("bottom_y", "top_y"))
-    mask = analysis_mask(grid.points, mode, bottom, top, exclusion * d43)
-    series = {k: v[None] for k, v in fields.items()}
-    with np.errstate(invalid="ignore", divide="ignore"):
-        vx_t = np.where(series["rho"] > 0, series["momentum"][..., 0] / series["rho"], np.nan)
-    return {k: float(v[0]) for k, v in
-            _bulk_series(grid.points, mask, series, vx_t, d43, rho_s).items()}
+    cg = profile_frames([frame], cutoff=cutoff * d43, n_bins=n_bins, phases=False)
+    y, mask, _, _ = _analysed_region(cg, mode, exclusion * d43)
+    series, vx_t = _frame_series(cg)
+    return {k: float(v[0]) for k, v in _bulk_series(y, mask, series, vx_t, d43, rho_s).items()}
 
 
 def coarse_grain_run(run_dir, *, cutoff: float | None = None, n_bins: int | None = None,
