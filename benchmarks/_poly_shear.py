@@ -30,26 +30,22 @@ from pathlib import Path
 import numpy as np
 
 from granmix.campaign.bench import random_state
+from granmix.campaign.bench.problem import ShearState
 from granmix.setup.lammps_data import LammpsData, from_frame, write_lammps_data
 
 
 @dataclass(frozen=True)
-class PolyShearLE:
-    """Parameters of the polydisperse shear-LE case (SI units); derived values are properties.
+class PolyShearLE(ShearState):
+    """Parameters of the polydisperse shear-LE case (SI units): the monodisperse case's state
+    and contact parameters (:class:`granmix.campaign.bench.problem.ShearState`) with two sizes;
+    derived values are properties.
 
     Attributes
     ----------
     d_small, d_large : grain diameters [m]
     large_fraction : share of the grain volume in large grains [-]
     n_target : about this many grains [-]
-    density : rho [kg/m^3]
-    phi : solid fraction [-]
-    inertial_number : I = gammadot D43 / sqrt(P / rho) [-]
-    pressure : P [Pa] (sets k_n and the shear rate: the volume is fixed)
     kappa : k_n / (P D43) [-]
-    kt_fac, etat_fac : k_t / k_n, eta_t / eta_n [-]
-    restitution, friction : e, mu_p of every pair [-]
-    dt_per_tc : dt / t_c of the lightest pair [-]
     skin_over_dmin : Verlet skin / d_small [-]
     """
 
@@ -57,16 +53,7 @@ class PolyShearLE:
     d_large: float = 5e-3
     large_fraction: float = 0.5
     n_target: int = 4000
-    density: float = 1050.0
-    phi: float = 0.58
-    inertial_number: float = 0.01
-    pressure: float = 2000.0
     kappa: float = 1e4
-    kt_fac: float = 2.0 / 7.0
-    etat_fac: float = 0.5
-    restitution: float = 0.6
-    friction: float = 0.5
-    dt_per_tc: float = 1.0 / 50.0
     skin_over_dmin: float = 0.1
 
     @property
@@ -99,11 +86,6 @@ class PolyShearLE:
         return normal_stiffness(self.pressure, self.d43, self.kappa)
 
     @property
-    def shear_rate(self) -> float:
-        """gammadot = I sqrt(P / rho) / D43 [1/s]."""
-        return self.inertial_number * math.sqrt(self.pressure / self.density) / self.d43
-
-    @property
     def contact_time(self) -> float:
         """t_c of two small grains, the shortest contact [s] (docs/timestep.md)."""
         from granmix.engine.timestep import contact_duration
@@ -113,19 +95,9 @@ class PolyShearLE:
         return contact_duration(self.k_n, 0.5 * m, damping_ratio(self.restitution))
 
     @property
-    def dt(self) -> float:
-        """Time step [s]."""
-        return self.dt_per_tc * self.contact_time
-
-    @property
     def skin(self) -> float:
         """Verlet skin [m] of both engines."""
         return self.skin_over_dmin * self.d_small
-
-    @property
-    def steps_per_strain(self) -> float:
-        """Time steps per unit of shear strain [-]."""
-        return 1.0 / (self.shear_rate * self.dt)
 
     def law(self):
         """The compiled granmix contact law (default sub-models, as the monodisperse case)."""

@@ -28,17 +28,16 @@ SHARED_STATE_NAME = "bench/shear-le-4000.data"
 
 
 @dataclass(frozen=True)
-class ShearLE:
-    """Parameters of shear-LE (SI units). Derived quantities are properties.
+class ShearState:
+    """The state and contact parameters every shear-LE benchmark case shares (SI units): the
+    monodisperse case's, which the polydisperse one (benchmarks/_poly_shear.py) keeps.
 
     Attributes
     ----------
-    diameter : d [m]
     density : rho [kg/m^3]
     phi : solid fraction [-]
-    inertial_number : I [-]
+    inertial_number : I = gammadot D43 / sqrt(P / rho) [-]
     pressure : P [Pa] (sets the shear rate only: the volume is fixed)
-    k_n : normal stiffness [N/m]
     kt_fac : k_t / k_n [-]
     restitution : e [-]
     friction : mu_p [-]
@@ -46,17 +45,60 @@ class ShearLE:
     dt_per_tc : dt / t_c [-]
     """
 
-    diameter: float = 5e-3
     density: float = 1050.0
     phi: float = 0.58
     inertial_number: float = 0.01
     pressure: float = 2000.0
-    k_n: float = 1e5
     kt_fac: float = 2.0 / 7.0
     restitution: float = 0.6
     friction: float = 0.5
     etat_fac: float = 0.5
     dt_per_tc: float = 1.0 / 50.0
+
+    @property
+    def d43(self) -> float:
+        """D43 [m], the length of I."""
+        raise NotImplementedError
+
+    @property
+    def contact_time(self) -> float:
+        """t_c of the shortest contact [s], which sets dt."""
+        raise NotImplementedError
+
+    @property
+    def shear_rate(self) -> float:
+        """gammadot = I sqrt(P / rho) / D43 [1/s]."""
+        return self.inertial_number * math.sqrt(self.pressure / self.density) / self.d43
+
+    @property
+    def dt(self) -> float:
+        """Time step dt_per_tc t_c [s]."""
+        return self.dt_per_tc * self.contact_time
+
+    @property
+    def steps_per_strain(self) -> float:
+        """Time steps per unit of shear strain, 1 / (gammadot dt) [-]."""
+        return 1.0 / (self.shear_rate * self.dt)
+
+
+@dataclass(frozen=True)
+class ShearLE(ShearState):
+    """Parameters of shear-LE (SI units): the shared state (:class:`ShearState`) and one
+    grain size. Derived quantities are properties.
+
+    Attributes
+    ----------
+    diameter : d [m]
+    k_n : normal stiffness [N/m]
+    """
+
+    diameter: float = 5e-3
+    k_n: float = 1e5
+
+    @property
+    def d43(self) -> float:
+        """D43 = d [m] (one size)."""
+        return self.diameter
 
     @property
     def mass(self) -> float:
@@ -89,20 +131,6 @@ class ShearLE:
         ms = self.effective_mass
         return math.pi / math.sqrt(self.k_n / ms - (self.eta_n / (2.0 * ms)) ** 2)
 
-    @property
-    def dt(self) -> float:
-        """Time step t_c / 50 [s]."""
-        return self.dt_per_tc * self.contact_time
-
-    @property
-    def shear_rate(self) -> float:
-        """gammadot = I sqrt(P / rho) / d [1/s]."""
-        return self.inertial_number * math.sqrt(self.pressure / self.density) / self.diameter
-
-    @property
-    def steps_per_strain(self) -> float:
-        """Time steps per unit of shear strain, 1 / (gammadot dt) [-]."""
-        return 1.0 / (self.shear_rate * self.dt)
 
 
 def shared_dir() -> Path:
