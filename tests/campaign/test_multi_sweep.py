@@ -168,7 +168,7 @@ def test_quick_profile_shrinks_every_paper_config_the_same_way(path):
 def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
     """The sets the reproduction needs, each as 6 log-spaced I over 3e-3..0.5 in a cube box,
     the mixture and the pressure untouched, and the sampling window (one size: 3 strain, 12 at
-    I >= 0.1; size mixtures 1)."""
+    I >= 0.1 in two realisations, seeds 1 and 2; size mixtures 1 strain, one realisation)."""
     from granmix.campaign.profiles import REDUCED_SWEEPS, profile_includes
 
     stems = {p.stem for p in PAPER.glob("*.toml")}
@@ -180,7 +180,12 @@ def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
         reduced, changes = apply_profile(sweep, "reduced")
         before = sweep.run_configs()[0][1].resolved()
         runs = [c.resolved() for _, c in reduced.run_configs()]
-        targets = sorted(c["state"]["inertial_number"] for c in runs)
+        one_size = stem.startswith("1a")
+        points = sorted({c["state"]["inertial_number"] for c in runs})
+        seeds = {I: sorted(c["seed"] for c in runs if c["state"]["inertial_number"] == I)
+                 for I in points}
+        assert seeds == {I: ([1, 2] if one_size and I >= 0.1 else [1]) for I in points}
+        targets = points
         assert len(targets) == 6
         assert targets[0] == pytest.approx(3e-3) and targets[-1] == pytest.approx(0.5)
         assert np.allclose(np.diff(np.log(targets)), np.log(0.5 / 3e-3) / 5)
@@ -189,7 +194,6 @@ def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
             assert c["cell"]["length_x"] == c["cell"]["length_z"] == c["cell"]["bed_height"]
             assert c["mixture"] == before["mixture"]
             assert c["state"]["pressure"] == before["state"]["pressure"]
-            one_size = stem.startswith("1a")
             high = c["state"]["inertial_number"] >= 0.1
             assert c["sampling"]["window_strain"] == (
                 (12.0 if high else 3.0) if one_size else 1.0)

@@ -106,6 +106,11 @@ REDUCED_WINDOW_ONE_SIZE = 3.0  # [strain]
 # the tolerance the calibrated laws are judged by.
 REDUCED_HIGH_I = 0.1
 REDUCED_WINDOW_HIGH_I = 12.0  # [strain]
+# ... in two realisations (seeds 1 and 2) there: with 12 strain the four mu_p = 0.53 sets'
+# phi at I = 0.18 still scattered with a standard deviation of 0.0024 against block errors of
+# 0.0006-0.0016 (the packing of a 380-grain box is one realisation); the calibration averages
+# the two and widens the error by their disagreement (docs/calibration.md#replicas).
+REDUCED_REPLICAS_HIGH_I = 2
 
 
 def profile_includes(profile: str, stem: str) -> bool:
@@ -128,8 +133,10 @@ def _reduced(sweep: SweepConfig) -> tuple[SweepConfig, dict]:
     spec = {"log_range": dict(REDUCED_I)}
     if one_size:
         points = np.geomspace(REDUCED_I["start"], REDUCED_I["stop"], REDUCED_I["num"])
-        spec["window_strains"] = [REDUCED_WINDOW_HIGH_I if I >= REDUCED_HIGH_I
-                                  else REDUCED_WINDOW_ONE_SIZE for I in points]
+        high = points >= REDUCED_HIGH_I
+        spec["window_strains"] = [REDUCED_WINDOW_HIGH_I if h else REDUCED_WINDOW_ONE_SIZE
+                                  for h in high]
+        spec["replicas"] = [REDUCED_REPLICAS_HIGH_I if h else 1 for h in high]
     changes = {"sweep": [sweep.sweep.model_dump(exclude_none=True), dict(spec)],
                "cell": [resolved["cell"], cell], "protocol": [resolved["protocol"],
                REDUCED_PROTOCOL], "sampling": [resolved["sampling"], sampling]}

@@ -7,6 +7,7 @@ Example::
     # or: log_range = { start = 0.003, stop = 0.5, num = 8 }  (inertial numbers)
     label = "mono-5mm"                                   # names the mixture in tables/figures
     chain = true          # each point starts from its neighbour's steady state (no compaction)
+    replicas = 2          # or one per point: independent realisations (seeds seed, seed+1, ...)
 
     [mixture] ... [cell] ... [state] pressure = 2000.0 ... (as a run config, without the drive)
 """
@@ -19,7 +20,7 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from granmix.config.errors import format_validation_error
 from granmix.config.mixture import ConfigFileError, read_toml
@@ -46,6 +47,11 @@ class SweepSpec(BaseModel):
     window_strains: list[float] | None = Field(None, description=(
         "sampling window of each state point [strain], in the order of the points (log_range: "
         "ascending I); replaces sampling.window_strain point by point"))
+    replicas: int | list[int] = Field(1, description=(
+        "independent realisations of each state point [-]: realisation k starts from its own "
+        "packing, seed + k; one number for every point or one per point, in the order of the "
+        "points (log_range: ascending I); tables keep a row per run, the calibration one per "
+        "state point (docs/calibration.md#replicas)"))
     chain: bool = Field(False, description=(
         "start each state point from the final (steady) state of its neighbour instead of a "
         "freshly compacted packing, from the highest inertial number (top speed) down; the "
@@ -63,6 +69,16 @@ class SweepSpec(BaseModel):
                 raise ValueError(f"{name} must be a non-empty list of numbers > 0")
         return self
 
+    @field_validator("replicas", mode="before")
+    @classmethod
+    def _replica_range(cls, value):
+        counts = value if isinstance(value, list) else [value]
+        if not counts or any(isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 100
+                             for n in counts):
+            raise ValueError("must be an integer from 1 to 100, or a non-empty list of them "
+                             "(one per state point)")
+        return value
+
     def drive(self) -> tuple[Literal["inertial_number", "top_speed"], list[float]]:
         """(state key, values) of the sweep, in the given order."""
         if self.top_speeds is not None:
@@ -78,6 +94,12 @@ class SweepSpec(BaseModel):
         under the pressure servo at the next lower one)."""
         _, values = self.drive()
         return sorted(range(len(values)), key=lambda k: -values[k])
+
+    def replica_counts(self, n_points: int) -> list[int]:
+        """Realisations of each of the ``n_points`` state points, in their order."""
+        if isinstance(self.replicas, int):
+            return [self.replicas] * n_points
+        return list(self.replicas)
 
 
 def _config_hash(resolved: dict, start: str | None = None) -> str:
@@ -112,10 +134,10 @@ class SweepConfig(BaseModel):
                      for ln in format_validation_error(exc, source, SweepSpec)]
             raise ConfigFileError(Path(source), lines) from None
         sweep = cls(sweep=spec, base=data)
-        names = [name for name, _ in sweep.run_configs(source)]  # every point valid now
+        points = sweep._point_jobs(source)  # every point valid now
         key, values = spec.drive()
         if spec.chain:
-            backend = sweep.run_configs(source)[0][1].engine.backend
+            backend = points[0][1].engine.backend
             problem = ("needs at least 2 state points (there is 1): give more, or set "
                        "chain = false" if len(values) < 2 else
                        f"is for the numba engine only (engine.backend = {backend!r} writes no "
@@ -123,6 +145,11 @@ class SweepConfig(BaseModel):
                        "'numba'" if backend != "numba" else None)
             if problem:
                 raise ConfigFileError(Path(source), [f"{source}: sweep.chain: {problem}"])
+            if max(spec.replica_counts(len(values))) > 1:
+                raise ConfigFileError(Path(source), [
+                    f"{source}: sweep.replicas: must be 1 in a chained sweep (a chain is one "
+                    "realisation): set chain = false, or run one sweep per seed"])
+        names = [name for name, _ in points]
         for k, name in enumerate(names):
             if name in names[:k]:
                 field = "log_range" if spec.log_range is not None else f"{key}s"
@@ -132,20 +159,16 @@ class SweepConfig(BaseModel):
                     "point once"])
         return sweep
 
-    def run_configs(self, source: str = "config") -> list[tuple[str, RunConfig]]:
-        """(job name, RunConfig) per point, in the sweep's order.
-
-        The name is the state point and a hash of the resolved config (``I0.1_3f9a0c12de``):
-        the same point of the same config has the same folder wherever it stands in the list,
-        and any change of what the job computes gives a new folder (the checkpoint cadence
-        is left out of the hash: it does not change the result).
-        """
+    def _point_jobs(self, source: str) -> list[tuple[str, RunConfig]]:
+        """(job name, RunConfig) of each state point's first realisation, in the points' order."""
         key, values = self.sweep.drive()
         windows = self.sweep.window_strains or [None] * len(values)
-        if len(windows) != len(values):
-            raise ConfigFileError(Path(source), [
-                f"{source}: sweep.window_strains: {len(windows)} values for {len(values)} "
-                "state points: give one window per point"])
+        counts = self.sweep.replica_counts(len(values))
+        for field, given in (("window_strains", windows), ("replicas", counts)):
+            if len(given) != len(values):
+                raise ConfigFileError(Path(source), [
+                    f"{source}: sweep.{field}: {len(given)} values for {len(values)} "
+                    "state points: give one per point"])
         cfgs = []
         for v, window in zip(values, windows, strict=True):
             data = json.loads(json.dumps(self.base))
@@ -170,6 +193,28 @@ class SweepConfig(BaseModel):
                 names[k] = f"{tag}{values[k]:.4g}_{_config_hash(cfgs[k].resolved(), previous)}"
                 previous = names[k]
         return list(zip(names, cfgs, strict=True))
+
+    def run_configs(self, source: str = "config") -> list[tuple[str, RunConfig]]:
+        """(job name, RunConfig) per run: each point's realisations in turn, in the sweep's order.
+
+        The name is the state point and a hash of the resolved config (``I0.1_3f9a0c12de``):
+        the same point of the same config has the same folder wherever it stands in the list,
+        and any change of what the job computes gives a new folder (the checkpoint cadence
+        is left out of the hash: it does not change the result). A further realisation of a
+        point (``replicas``) runs with seed + k and says its seed in its name
+        (``I0.1_s2_<hash>``); the first keeps the name it has without replicas.
+        """
+        points = self._point_jobs(source)
+        counts = self.sweep.replica_counts(len(points))
+        jobs = []
+        for (name, cfg), count in zip(points, counts, strict=True):
+            jobs.append((name, cfg))
+            tag = name.split("_", 1)[0]
+            for k in range(1, count):
+                replica = cfg.model_copy(update={"seed": cfg.seed + k})
+                jobs.append((f"{tag}_s{replica.seed}_{_config_hash(replica.resolved())}",
+                             replica))
+        return jobs
 
     def chain_starts(self) -> dict[str, str | None]:
         """Job name -> the job it starts from (None: from compaction), in chain order; empty
