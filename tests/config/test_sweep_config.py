@@ -71,8 +71,27 @@ def test_window_strains_set_each_points_window_and_only_its_job_name_changes():
     assert longer[0][0] == plain[0][0] and longer[1][0] != plain[1][0]
 
 
+def test_replicas_run_each_point_from_further_seeds_and_keep_the_first_realisations_name():
+    base = {"sweep": {"inertial_numbers": [0.01, 0.5]}, "seed": 4}
+    plain = SweepConfig.from_dict(base).run_configs()
+    twice = SweepConfig.from_dict({**base, "sweep": {**base["sweep"], "replicas": [1, 3]}})
+    jobs = twice.run_configs()
+    assert [(c.state.inertial_number, c.seed) for _, c in jobs] == [
+        (0.01, 4), (0.5, 4), (0.5, 5), (0.5, 6)]
+    assert [n for n, _ in jobs[:2]] == [n for n, _ in plain]  # committed jobs keep their names
+    assert [n.split("_")[1] for n, _ in jobs[2:]] == ["s5", "s6"] and len({n for n, _ in jobs}) == 4
+    everywhere = SweepConfig.from_dict({**base, "sweep": {**base["sweep"], "replicas": 2}})
+    assert [c.seed for _, c in everywhere.run_configs()] == [4, 5, 4, 5]
+
+
 @pytest.mark.parametrize("data, needle", [
     ({"sweep": {"top_speeds": [-1.0]}}, "sweep."),
+    ({"sweep": {"inertial_numbers": [0.1, 0.2], "replicas": [2]}},
+     "sweep.replicas: 1 values for 2 state points"),
+    ({"sweep": {"inertial_numbers": [0.1], "replicas": 0}}, "sweep.replicas: "),
+    ({"sweep": {"inertial_numbers": [0.1], "replicas": [1.5]}}, "sweep.replicas: "),
+    ({"sweep": {"inertial_numbers": [0.1, 0.2], "replicas": 2, "chain": True}},
+     "sweep.replicas: must be 1 in a chained sweep"),
     ({"sweep": {"inertial_numbers": [0.1, 0.2], "window_strains": [1.0]}},
      "sweep.window_strains: 1 values for 2 state points"),
     ({"sweep": {"inertial_numbers": [0.1], "window_strains": [0.0]}}, "window_strains"),

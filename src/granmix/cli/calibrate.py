@@ -34,8 +34,8 @@ def _fmt(x) -> str:
 
 def print_calibration(cal, console: Console) -> None:
     console.print(f"reference grains: mu_p = {cal.reference_friction}, "
-                  f"rho = {cal.reference_density} kg/m^3; {cal.n_runs} runs in "
-                  f"{len(cal.sweeps)} sweeps")
+                  f"rho = {cal.reference_density} kg/m^3; {cal.n_runs} runs, "
+                  f"{cal.n_points} state points in {len(cal.sweeps)} sweeps")
     if cal.dropped_runs:
         console.print(f"[yellow]left out[/] (no finite I, mu or phi): "
                       f"{escape(', '.join(cal.dropped_runs))}")

@@ -1,9 +1,11 @@
 """Re-derive the paper's closed-form laws from the runs of any campaign (docs/calibration.md).
 
 :func:`calibrate` reads a campaign table (:mod:`granmix.rheology.calibration_table`) and
-returns a :class:`Calibration`: for each law its coefficients with 95 % intervals, the residuals
-of its fit per sweep, a test statistic for the laws that have no coefficients (density collapse,
-friction mixing rule), and, for a law the campaign cannot calibrate, which sweeps are missing:
+returns a :class:`Calibration` (the realisations of one state point combined into one point
+first, :mod:`granmix.rheology.replicas`): for each law its coefficients with 95 % intervals,
+the residuals of its fit per sweep, a test statistic for the laws that have no coefficients
+(density collapse, friction mixing rule), and, for a law the campaign cannot calibrate, which
+sweeps are missing:
 
 1. ``monodisperse``: mu1, mu2, I0, phic, a, gamma (eqs. 10-15);
 2. ``density_collapse``: chi2 / p-value of the density sets against the monodisperse curves;
@@ -52,6 +54,7 @@ from granmix.rheology.model import (
     Laws,
     RheologyParams,
 )
+from granmix.rheology.replicas import combine_replicas
 from granmix.rheology.scaling_fits import (
     CUBIC_NAMES,
     SCALING_LAWS,
@@ -117,6 +120,7 @@ class Calibration:
     reference_density: float | None
     sweeps: list[SweepInfo]
     n_runs: int
+    n_points: int  # state points: a point's replicas are one (docs/calibration.md#replicas)
     laws_: dict[str, LawResult] = field(default_factory=dict)
     dropped_runs: list[str] = field(default_factory=list)  # no finite I, mu or phi
     unsteady_runs: list[str] = field(default_factory=list)  # steady == False: used, flagged
@@ -178,7 +182,9 @@ def calibrate(table, *, sweep_fits: bool = True) -> Calibration:
 
     Runs without a finite I, mu or phi (a failed measurement) are left out and listed in
     ``dropped_runs``; runs whose ``steady`` column is False are used and listed in
-    ``unsteady_runs`` (the calibration file shows both). ``sweep_fits``: also fit each
+    ``unsteady_runs`` (the calibration file shows both); then the replicas of each state point
+    are combined into one point (:func:`granmix.rheology.replicas.combine_replicas`).
+    ``sweep_fits``: also fit each
     friction and size mixture alone and compare its parameters with the law's (the
     ``residuals`` of those laws; off in the coverage test, where it only costs time).
     """
@@ -195,6 +201,8 @@ def calibrate(table, *, sweep_fits: bool = True) -> Calibration:
         flags = table["steady"].to_numpy(dtype=object)
         unsteady = [n for n, f in zip(_run_names(table), flags, strict=True) if f is False
                     or f == 0 or str(f).lower() == "false"]
+    n_runs = len(table)
+    table = combine_replicas(table)
     sweeps = classify(table)
     cols = columns(table)
     mu_ref, rho_ref = reference_values(sweeps)
@@ -208,7 +216,7 @@ def calibrate(table, *, sweep_fits: bool = True) -> Calibration:
         "size_corrections": size_corrections(cols, sweeps, mono, mu_ref, sweep_fits),
         "scaling": scaling_law(cols, sweeps, mu_ref),
     }
-    return Calibration(mu_ref, rho_ref, sweeps, int(len(table)), laws, dropped, unsteady)
+    return Calibration(mu_ref, rho_ref, sweeps, n_runs, len(table), laws, dropped, unsteady)
 
 
 def unused_sweeps(cal: Calibration) -> list[str]:

@@ -70,9 +70,10 @@ def calibration_document(cal: Calibration, campaign: str = "") -> dict:
         "ci_level": CI_LEVEL, "psd_weighting": "number", "scaling_exponent": SCALING_P,
         "reference_friction": cal.reference_friction,
         "reference_density": cal.reference_density, "n_runs": cal.n_runs,
+        "n_points": cal.n_points,
         "unused_sweeps": unused_sweeps(cal), "dropped_runs": cal.dropped_runs,
         "unsteady_runs": cal.unsteady_runs,
-        "sweeps": {s.label: {"family": s.family, "n_runs": int(s.rows.size), "D43": s.D43,
+        "sweeps": {s.label: {"family": s.family, "n_points": int(s.rows.size), "D43": s.D43,
                              "rho_s": s.rho_s, "mu_p": s.mu_p, "delta": s.delta, "S": s.S}
                    for s in cal.sweeps},
     }
