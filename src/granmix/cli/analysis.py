@@ -102,6 +102,40 @@ def fit(
     typer.echo(f"wrote {sweep_dir / 'fit.json'}")
 
 
+@app.command()
+def compare(
+    sweep_dir: Path = typer.Argument(..., help="The sweep folder whose points are compared."),
+    reference: Path = typer.Option(..., "--reference", "-r",
+                                   help="The sweep folder whose fitted curves they are set "
+                                        "against."),
+    include_unsteady: bool = typer.Option(
+        False, "--include-unsteady",
+        help="Also compare runs with warnings (not steady, I > 20 % off target, P error > 1 %); "
+             "the reference's flagged runs are left out either way."),
+):
+    """Set a sweep's mu(I), phi(I) points against another sweep's fitted curves (eqs. 8-9) at
+    their measured I, with combined errors: DIR/agreement.json (docs/batch.md#comparing-two-sweeps).
+    """
+    from granmix.rheology.curve_agreement import agreement_table, curve_agreement
+    from granmix.rheology.quality import flagged
+    from granmix.snapshots.atomic import atomic_write_json
+
+    table, ref = _results_table(sweep_dir), _results_table(reference)
+    left_out = [] if include_unsteady else list(table["job"][flagged(table)])
+    if not include_unsteady:
+        table = table[~flagged(table)]
+    result = curve_agreement(table, ref[~flagged(ref)])
+    result.update(reference=str(reference), include_unsteady=include_unsteady,
+                  excluded_runs=left_out)
+    atomic_write_json(sweep_dir / "agreement.json", result)
+    if left_out:
+        typer.echo(f"left out ({len(left_out)} runs with warnings; --include-unsteady to "
+                   f"compare them): {', '.join(left_out)}")
+    for line in agreement_table(result):
+        typer.echo(line)
+    typer.echo(f"wrote {sweep_dir / 'agreement.json'}")
+
+
 def _collapse_scatter(folders: list[Path], include_flagged: bool) -> dict | None:
     """The scatter of each geometry about the paper's cubics (docs/collapse.md): the points of
     the fitted folder's finished runs and of the --collapse-with folders; None when there
