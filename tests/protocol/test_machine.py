@@ -179,6 +179,26 @@ def test_matching_accepts_a_bulk_on_target_and_clips_a_wild_first_window():
     assert Vs[1] == pytest.approx(MAX_FACTOR * Vs[0])
 
 
+def test_matching_forgets_a_first_window_that_read_the_start_transient():
+    """A bed whose first window, at the start speed, reads a response 2.8x the later one (the
+    dilation after the start) and then slips at a steady 50 %: the drive set from the last two
+    windows reaches the target within the iterations; the mean over all windows would end at 0.63
+    of it (measured with RESPONSE_WINDOWS unbounded)."""
+    from granmix.protocol.rate_match import MAX_ITERATIONS, TOLERANCE
+
+    spec, driver = _spec(match_inertial_number=True), ScriptedDriver()
+    V0 = 0.1 * GAP * math.sqrt(2000.0 / 1000.0) / 0.005
+
+    def slip(V):
+        return 1.4 if V == V0 else 0.5
+
+    result = ProtocolRun(spec, driver, measure=_slipping_bulk(driver, slip)).run_to_end()
+    tried = result.to_json()["inertial_matching"]
+    assert len(tried) <= MAX_ITERATIONS + 1
+    assert tried[0]["I_bulk"] == pytest.approx(0.14)
+    assert abs(tried[-1]["I_bulk"] / 0.1 - 1.0) <= TOLERANCE
+
+
 def test_matching_needs_a_measure_and_a_target_inertial_number():
     with pytest.raises(InputError, match="protocol.match_inertial_number"):
         ProtocolRun(_spec(match_inertial_number=True), ScriptedDriver())
