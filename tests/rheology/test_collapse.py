@@ -4,6 +4,7 @@ the per-bin selection of gravity runs; a missing geometry column is one clear li
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from granmix.config.sweep import SweepConfig
 from granmix.core.errors import InputError
 from granmix.rheology.collapse import collapse_scatter, run_points, scatter_stats
 from granmix.rheology.model import SCALING_EXPONENT
@@ -116,10 +118,18 @@ def test_a_results_table_alone_is_bulk_simple_shear_and_a_gravity_table_is_refus
     points = collapse_points([folder])
     assert list(points["geometry"]) == ["simple_shear"] * 2
     assert set(points["dispersity"]) == {"unknown"}
-    (folder / "sweep.json").write_text('{"cell": {"kind": "plane_shear", "gravity": "none"}, '
-                                       '"mixture": {"phase": [{"diameter_mm": 5.0}]}}')
+
+    def write_sweep(mixture: dict, gravity: str) -> None:  # as granmix sweep writes it
+        sweep = SweepConfig.from_dict({"sweep": {"inertial_numbers": [0.01, 0.1]},
+                                       "mixture": mixture, "cell": {"gravity": gravity}})
+        (folder / "sweep.json").write_text(json.dumps(sweep.model_dump(mode="json")))
+
+    write_sweep({"phase": [{"diameter_mm": 5.0}]}, "none")
     assert set(collapse_points([folder])["dispersity"]) == {"mono"}
-    (folder / "sweep.json").write_text('{"cell": {"kind": "plane_shear", "gravity": "slope"}}')
+    write_sweep({"phase": [{"diameter_mm": 2.0, "fraction": 0.5},
+                           {"diameter_mm": 5.0, "fraction": 0.5}]}, "none")
+    assert set(collapse_points([folder])["dispersity"]) == {"poly"}
+    write_sweep({"phase": [{"diameter_mm": 5.0}]}, "slope")
     with pytest.raises(InputError, match="gravity or slope sweep"):
         collapse_points([folder])
 

@@ -197,6 +197,7 @@ def table_points(folder: Path, *, field: str = "DIR") -> list[dict]:
     sweep = read_json_object(folder / "sweep.json")
     sizes = "unknown"
     if sweep:
+        sweep = sweep.get("base") or {}  # sweep.json: the points' run config under "base"
         cell = sweep.get("cell") or {}
         if cell.get("kind") != "lees_edwards" and cell.get("gravity", "none") != "none":
             raise InputError(field, str(folder), "the run folders of a gravity or slope sweep "
