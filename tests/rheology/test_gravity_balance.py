@@ -24,18 +24,29 @@ CONFIG = {"cell": {"length_x": 4.0, "length_z": 4.0, "bed_height": 8.0,
           "state": {"pressure": 2000.0, "inertial_number": 0.1},
           "engine": {"dt_factor": 20.0, "contact": {"kappa": 200.0}}}
 SETTLE, EVERY, FRAMES = 20.0, 0.5, 5  # [t_p], [t_p], snapshots averaged
-# Measured, seeds 1-4: (sigma_yy - W) / (W - sigma_top) within -0.81 % .. +0.81 % (the bed is
-# still settling at ~1e-3 m/s); 3 % is ~4 times the largest.
+# A size mixture, 2.5 and 5 mm half the solid volume each (D43 = 3.75 mm, 373 grains with the
+# plates', mono 202): the balance holds for the mixture's fields (phi sums both phases). g scaled
+# by 5 / 3.75 keeps the weight's share of the load; kappa = 800 keeps the 2.5 mm grains' overlaps
+# under the engine's 5 % limit (200 exceeds it), and 60 t_p of settling brings the plate to P
+# (after 20 t_p its stress was 0.96-1.00 P and the balance off by up to 5.8 %).
+MIXTURE = {"mixture": {"normalise": False, "phase": [{"diameter_mm": 2.5, "fraction": 0.5},
+                                                     {"diameter_mm": 5.0, "fraction": 0.5}]},
+           "cell": {**CONFIG["cell"], "g": G * 5.0 / 3.75},
+           "engine": {"dt_factor": 20.0, "contact": {"kappa": 800.0}}}
+BEDS = {"mono_5mm": ({}, SETTLE), "bi_2.5-5mm": (MIXTURE, 60.0)}  # config, settling [t_p]
+# Measured, seeds 1-4: (sigma_yy - W) / (W - sigma_top) within -0.81 % .. +0.81 % (mono: the
+# bed is still settling at ~1e-3 m/s), -0.02 % .. +0.07 % (bi); 3 % is ~4 times the largest.
 TOLERANCE = 0.03
 
 
-@pytest.fixture(scope="module")
-def settled_bed():
-    cfg = RunConfig.model_validate({"seed": 1, **CONFIG})
+@pytest.fixture(scope="module", params=sorted(BEDS))
+def settled_bed(request):
+    overrides, settle = BEDS[request.param]
+    cfg = RunConfig.model_validate({"seed": 1, **CONFIG, **overrides})
     cell = build_cell(cfg, threads=1)
     sim = cell.simulation
     t_p = cell.D43 * math.sqrt(cell.rho_s / cfg.state.pressure)
-    sim.run(int(SETTLE * t_p / sim.dt))
+    sim.run(int(settle * t_p / sim.dt))
     frames = []
     for _ in range(FRAMES):
         sim.run(int(EVERY * t_p / sim.dt))
