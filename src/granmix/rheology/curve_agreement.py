@@ -46,7 +46,7 @@ def _usable(table: pd.DataFrame, what: str) -> pd.DataFrame:
     keep = np.ones(len(table), bool)
     for name in ("I", "mu", "phi", "mu_stderr", "phi_stderr"):
         v = _column(table, name, what)
-        keep &= np.isfinite(v) & (v > 0 if name != "mu" else np.isfinite(v))
+        keep &= np.isfinite(v) & (v > 0)
     return table[keep].reset_index(drop=True)
 
 
