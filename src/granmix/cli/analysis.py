@@ -121,9 +121,12 @@ def compare(
     from granmix.snapshots.atomic import atomic_write_json
 
     table, ref = _results_table(sweep_dir), _results_table(reference)
-    left_out = [] if include_unsteady else list(table["job"][flagged(table)])
+    left_out = []
     if not include_unsteady:
-        table = table[~flagged(table)]
+        bad = flagged(table)
+        left_out = [str(j) for j in (table["job"] if "job" in table.columns
+                                     else table.index)[bad]]
+        table = table[~bad]
     result = curve_agreement(table, ref[~flagged(ref)])
     result.update(reference=str(reference), include_unsteady=include_unsteady,
                   excluded_runs=left_out)
