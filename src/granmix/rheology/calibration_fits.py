@@ -111,6 +111,17 @@ def with_added_covariance(result: FitResult, extra: np.ndarray) -> FitResult:
               for k, v, h in zip(result.names, values, half, strict=True)})
 
 
+def residual_covariance(y, y_err, predict: Callable[[np.ndarray], np.ndarray], theta, cov, *,
+                        error_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(r, V): the residuals r = y - predict(theta) and their covariance
+    V = error_scale diag(y_err^2) + G cov G^T, G = d predict / d theta (module docstring)."""
+    theta = np.asarray(theta, dtype=float)
+    r = np.asarray(y, dtype=float) - predict(theta)
+    G = numeric_jacobian(predict, theta)
+    V = np.diag(error_scale * np.asarray(y_err, dtype=float) ** 2) + G @ np.asarray(cov) @ G.T
+    return r, V
+
+
 def agreement(y, y_err, predict: Callable[[np.ndarray], np.ndarray], theta, cov, *,
               error_scale: float = 1.0) -> dict:
     """chi2 test of points against a prediction with uncertain coefficients (module docstring).
@@ -132,11 +143,12 @@ def agreement(y, y_err, predict: Callable[[np.ndarray], np.ndarray], theta, cov,
     """
     if y_err is None:
         return None
-    y = np.asarray(y, dtype=float)
-    theta = np.asarray(theta, dtype=float)
-    r = y - predict(theta)
-    G = numeric_jacobian(predict, theta)
-    V = np.diag(error_scale * np.asarray(y_err, dtype=float) ** 2) + G @ np.asarray(cov) @ G.T
+    return chi2_test(*residual_covariance(y, y_err, predict, theta, cov,
+                                          error_scale=error_scale))
+
+
+def chi2_test(r: np.ndarray, V: np.ndarray) -> dict:
+    """The agreement test of residuals r with covariance V (:func:`agreement`'s dict)."""
     chi2 = float(r @ np.linalg.solve(V, r))
     n = r.size
     return {"n": int(n), "chi2": chi2, "dof": int(n), "chi2_dof": chi2 / n,

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from granmix.core.errors import InputError
-from granmix.rheology.calibration_fits import agreement, numeric_jacobian
+from granmix.rheology.calibration_fits import chi2_test, effective_sigma, residual_covariance
 from granmix.rheology.fits import FitError, fit_mu_of_I, fit_phi_of_I
 from granmix.rheology.model import mu_of_I, phi_of_I
 
@@ -75,20 +75,18 @@ def curve_agreement(points: pd.DataFrame, reference: pd.DataFrame) -> dict:
             raise InputError("reference sweep", f"its {name}(I) cannot be fitted ({exc})",
                              "a sweep of at least 4 state points over a range of I") from None
         theta = np.array([fit.params[k] for k in fit.names])
-        y, err = pts[name].to_numpy(float), pts[f"{name}_stderr"].to_numpy(float)
-        if "I_stderr" in pts.columns:  # effective variance, as the fits weigh their points
-            dI = 1e-6 * I
-            slope = (curve(I + dI, *theta) - curve(I - dI, *theta)) / (2.0 * dI)
-            I_err = np.nan_to_num(pts["I_stderr"].to_numpy(float))
-            err = np.sqrt(err**2 + (slope * I_err) ** 2)
+        y = pts[name].to_numpy(float)
+        # effective variance, as the fits weigh their points (an unknown I error counts 0)
+        I_err = (np.nan_to_num(pts["I_stderr"].to_numpy(float)) if "I_stderr" in pts.columns
+                 else None)
+        err = effective_sigma(lambda th, x, c=curve: c(x, *th), theta, I,
+                              pts[f"{name}_stderr"].to_numpy(float), I_err)
         scale = fit.covariance_scale if fit.weighted else 1.0
-        test = agreement(y, err, lambda th, c=curve: c(I, *th), theta, fit.covariance,
-                         error_scale=scale)
-        predicted = curve(I, *theta)
-        # per point: the diagonal of the same combined covariance the test uses
-        G = numeric_jacobian(lambda th, c=curve: c(I, *th), theta)
-        combined = np.sqrt(scale * err**2 + np.einsum("kj,jl,kl->k", G, fit.covariance, G))
-        z = (y - predicted) / combined
+        r, V = residual_covariance(y, err, lambda th, c=curve: c(I, *th), theta,
+                                   fit.covariance, error_scale=scale)
+        test = chi2_test(r, V)
+        predicted = y - r
+        z = r / np.sqrt(np.diag(V))
         for k, row in enumerate(rows):
             row[name] = float(y[k])
             row[f"{name}_stderr"] = float(err[k])
