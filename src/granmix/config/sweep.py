@@ -102,6 +102,11 @@ class SweepSpec(BaseModel):
         return list(self.replicas)
 
 
+def _point_tag(key: str, value: float) -> str:
+    """The state point's part of a job name: ``I0.1`` (inertial number) or ``V0.5`` (speed)."""
+    return f"{'I' if key == 'inertial_number' else 'V'}{value:.4g}"
+
+
 def _config_hash(resolved: dict, start: str | None = None) -> str:
     """Short hash of what a job computes: the checkpoint cadence does not change the result;
     a chained job's start (its neighbour's job name, "" for the chain's first) does."""
@@ -184,13 +189,13 @@ class SweepConfig(BaseModel):
                 raise ConfigFileError(Path(source),
                                       format_validation_error(exc, source, RunConfig)) from None
             cfgs.append(cfg)
-        tag = "I" if key == "inertial_number" else "V"
-        names = [f"{tag}{v:.4g}_{_config_hash(c.resolved())}"
+        names = [f"{_point_tag(key, v)}_{_config_hash(c.resolved())}"
                  for v, c in zip(values, cfgs, strict=True)]
         if self.sweep.chain:  # a job's start is part of what it computes: in its name
             previous = ""
             for k in self.sweep.chain_order():
-                names[k] = f"{tag}{values[k]:.4g}_{_config_hash(cfgs[k].resolved(), previous)}"
+                names[k] = (f"{_point_tag(key, values[k])}_"
+                            f"{_config_hash(cfgs[k].resolved(), previous)}")
                 previous = names[k]
         return list(zip(names, cfgs, strict=True))
 
@@ -205,11 +210,12 @@ class SweepConfig(BaseModel):
         (``I0.1_s2_<hash>``); the first keeps the name it has without replicas.
         """
         points = self._point_jobs(source)
+        key, values = self.sweep.drive()
         counts = self.sweep.replica_counts(len(points))
         jobs = []
-        for (name, cfg), count in zip(points, counts, strict=True):
+        for (name, cfg), value, count in zip(points, values, counts, strict=True):
             jobs.append((name, cfg))
-            tag = name.split("_", 1)[0]
+            tag = _point_tag(key, value)
             for k in range(1, count):
                 replica = cfg.model_copy(update={"seed": cfg.seed + k})
                 jobs.append((f"{tag}_s{replica.seed}_{_config_hash(replica.resolved())}",
