@@ -54,6 +54,7 @@ from granmix.rheology.model import (
     Laws,
     RheologyParams,
 )
+from granmix.rheology.quality import reported_unsteady
 from granmix.rheology.replicas import combine_replicas
 from granmix.rheology.scaling_fits import (
     CUBIC_NAMES,
@@ -199,8 +200,8 @@ def calibrate(table, *, sweep_fits: bool = True) -> Calibration:
     unsteady = []
     if "steady" in table.columns:
         flags = table["steady"].to_numpy(dtype=object)
-        unsteady = [n for n, f in zip(_run_names(table), flags, strict=True) if f is False
-                    or f == 0 or str(f).lower() == "false"]
+        unsteady = [n for n, f in zip(_run_names(table), flags, strict=True)
+                    if reported_unsteady(f)]
     n_runs = len(table)
     table = combine_replicas(table)
     sweeps = classify(table)

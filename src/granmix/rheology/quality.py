@@ -32,6 +32,12 @@ def _number(value) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def reported_unsteady(value) -> bool:
+    """Whether a run's ``steady`` entry says it never reached steady state: False, 0 or the
+    text "false" (a table read back from CSV); None or NaN (not recorded) does not."""
+    return value is False or value == 0 or str(value).lower() == "false"
+
+
 def run_warnings(row) -> list[str]:
     """The warnings of one results row (a dict or a pandas row); empty when the point is fine."""
     get = row.get

@@ -26,6 +26,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from granmix.rheology.quality import reported_unsteady
+
 #: Measures combined, each with its ``<name>_stderr`` column when present.
 COMBINED = ("mu", "mu_3d", "tau_over_P", "P", "phi", "I", "Theta", "T", "gammadot")
 #: Columns averaged without an error (run diagnostics that have one value per run).
@@ -72,27 +74,24 @@ def combine_replicas(table: pd.DataFrame) -> pd.DataFrame:
     docstring), in the order the points first appear.
 
     Other columns are the first realisation's, but ``job`` (the jobs joined by ``+``),
-    ``seed`` (the seeds joined by ``+``), ``steady`` (all steady), ``warnings`` (each distinct
+    ``seed`` (the seeds joined by ``+``), ``steady`` (false when a realisation reports it
+    was not steady, :func:`granmix.rheology.quality.reported_unsteady`), ``warnings`` (each distinct
     one once) and the run diagnostics in ``AVERAGED`` (their mean). A new column ``replicas``
     counts the realisations. A table without repeated points comes back unchanged but for
     that column."""
     if "sweep" not in table.columns or len(table) == 0:
         return table
-    keys = list(zip(table["sweep"].astype(str), _state_point(table), strict=True))
-    groups: dict[tuple, list[int]] = {}
-    for row, key in enumerate(keys):
-        groups.setdefault(key, []).append(row)
     out = []
-    for rows in groups.values():
-        part = table.iloc[rows]
+    for _, part in table.groupby([table["sweep"].astype(str), _state_point(table)],
+                                 sort=False):
         merged = part.iloc[0].to_dict()
-        merged["replicas"] = len(rows)
-        if len(rows) > 1:
+        merged["replicas"] = len(part)
+        if len(part) > 1:
             for name in COMBINED:
                 if name not in part.columns:
                     continue
                 err = (part[f"{name}_stderr"] if f"{name}_stderr" in part.columns
-                       else [np.nan] * len(rows))
+                       else [np.nan] * len(part))
                 value, stderr = combine(pd.to_numeric(part[name], errors="coerce"),
                                         pd.to_numeric(pd.Series(err), errors="coerce"))
                 merged[name] = value
@@ -105,8 +104,7 @@ def combine_replicas(table: pd.DataFrame) -> pd.DataFrame:
                 if name in part.columns:
                     merged[name] = "+".join(str(v) for v in part[name])
             if "steady" in part.columns:
-                merged["steady"] = bool(all(v is True or v == 1 or str(v).lower() == "true"
-                                            for v in part["steady"]))
+                merged["steady"] = not any(reported_unsteady(v) for v in part["steady"])
             if "warnings" in part.columns:
                 seen = [w for v in part["warnings"] if isinstance(v, str)
                         for w in v.split("; ") if w]
