@@ -106,11 +106,14 @@ REDUCED_WINDOW_ONE_SIZE = 3.0  # [strain]
 # the tolerance the calibrated laws are judged by.
 REDUCED_HIGH_I = 0.1
 REDUCED_WINDOW_HIGH_I = 12.0  # [strain]
-# ... in two realisations (seeds 1 and 2) there: with 12 strain the four mu_p = 0.53 sets'
+# ... in four realisations (seeds 1-4) there: with 12 strain the four mu_p = 0.53 sets'
 # phi at I = 0.18 still scattered with a standard deviation of 0.0024 against block errors of
-# 0.0006-0.0016 (the packing of a 380-grain box is one realisation); the calibration averages
-# the two and widens the error by their disagreement (docs/calibration.md#replicas).
-REDUCED_REPLICAS_HIGH_I = 2
+# 0.0006-0.0016 (the packing of a 380-grain box is one realisation), and over 22 pairs of
+# realisations chi2/dof of their differences was 2.0 (phi), 1.5 (mu): the spread between
+# packings, not the block error, sets the error of such a point, and two draws of it estimate
+# that spread poorly. The calibration averages the realisations and widens the error by their
+# disagreement (docs/calibration.md#replicas).
+REDUCED_REPLICAS_HIGH_I = 4
 
 
 def profile_includes(profile: str, stem: str) -> bool:
