@@ -168,7 +168,7 @@ def test_quick_profile_shrinks_every_paper_config_the_same_way(path):
 def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
     """The sets the reproduction needs, each as 6 log-spaced I over 3e-3..0.5 in a cube box,
     the mixture and the pressure untouched, and the sampling window (one size: 3 strain, 12 at
-    I >= 0.1 in two realisations, seeds 1 and 2; size mixtures 1 strain, one realisation)."""
+    I >= 0.1 in four realisations, seeds 1-4; size mixtures 1 strain, one realisation)."""
     from granmix.campaign.profiles import REDUCED_SWEEPS, profile_includes
 
     stems = {p.stem for p in PAPER.glob("*.toml")}
@@ -184,7 +184,7 @@ def test_reduced_profile_is_the_reproduction_subset_in_the_lees_edwards_box():
         points = sorted({c["state"]["inertial_number"] for c in runs})
         seeds = {I: sorted(c["seed"] for c in runs if c["state"]["inertial_number"] == I)
                  for I in points}
-        assert seeds == {I: ([1, 2] if one_size and I >= 0.1 else [1]) for I in points}
+        assert seeds == {I: ([1, 2, 3, 4] if one_size and I >= 0.1 else [1]) for I in points}
         targets = points
         assert len(targets) == 6
         assert targets[0] == pytest.approx(3e-3) and targets[-1] == pytest.approx(0.5)

@@ -65,6 +65,12 @@ def test_run_warnings_name_each_problem():
     # sampled to a target error: reaching the strain cap first is a warning, the target not
     assert run_warnings({**ok, "sampling_ended_by": "target"}) == []
     assert "max_window_strain" in run_warnings({**ok, "sampling_ended_by": "cap"})[0]
+    # an ordered bulk (the 12 D43 wall cell at I = 3e-3 measured 0.243); an amorphous one of
+    # one size measures up to 0.213; a row from before the order was measured has none
+    assert run_warnings({**ok, "q6_bar": 0.243}) == ["bulk ordered: q6_bar 0.243 > 0.23 "
+                                                      "(amorphous: ~0.21)"]
+    assert run_warnings({**ok, "q6_bar": 0.213}) == []
+    assert run_warnings({**ok, "q6_bar": None}) == []
 
 
 def test_fit_leaves_out_runs_with_warnings_unless_asked(tmp_path, capsys):

@@ -150,6 +150,8 @@ def test_simple_shear_bulk_values_match_the_prescribed_state():
     assert y[analysed].min() >= frames[0].walls["bottom_y"] + 3 * D
     assert y[analysed].max() <= frames[0].walls["top_y"] - 3 * D
     assert ds["mu"].attrs["units"] == "1" and ds["P"].attrs["units"] == "Pa"
+    # the analysed grains of the fcc lattice have the crystal's bond order (granmix.cg.order)
+    assert summary["q6_bar"]["value"] == pytest.approx(0.5745, abs=1e-3)
 
 
 def test_bulk_stderr_follows_the_spread_of_independent_runs():

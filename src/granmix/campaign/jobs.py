@@ -71,6 +71,9 @@ def results_row(job_dir: Path) -> dict:
         entry = summary.get(k, {})
         row[k] = entry.get("value")
         row[f"{k}_stderr"] = entry.get("stderr")
+    # Bond order: optional, so that a folder coarse-grained before it was measured stays complete.
+    order = summary.get("q6_bar")
+    row["q6_bar"] = order.get("value") if isinstance(order, dict) else None
     row["warnings"] = "; ".join(run_warnings(row))
     return row
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from granmix.cg.order import averaged_q6
 from granmix.cg.pipeline import (
     DEFAULT_CUTOFF_D43,
     DEFAULT_N_BINS,
@@ -311,6 +312,29 @@ def _analysis_settings(attrs: dict, cutoff, n_bins, wall_exclusion, geometry):
     return cutoff, n_bins, exclusion, mode
 
 
+def _recording_order(frames, out: list):
+    """Pass the frames on, appending each one's (y, q6-bar) of its free grains to ``out``."""
+    for frame in frames:
+        free = ~np.asarray(frame.particles.frozen, bool)
+        out.append((np.asarray(frame.particles.position)[free, 1], averaged_q6(frame)[free]))
+        yield frame
+
+
+def _bulk_order(order: list, y_analysed, mode: str) -> dict:
+    """The mean q6-bar of the free grains whose centres lie in the analysed region, frame by
+    frame, block averaged: the ``q6_bar`` entry of a summary (granmix.cg.order)."""
+    lo, hi = y_analysed
+    per_frame = []
+    for y, q in order:
+        inside = np.isfinite(q) & ((y >= lo) & (y <= hi) if mode != "lees_edwards" else True)
+        per_frame.append(float(np.mean(q[inside])) if inside.any() else float("nan"))
+    series = np.array(per_frame)
+    if not np.isfinite(series).all() or len(series) == 0:
+        return _entry(float("nan"), float("nan"), False)
+    r = block_average(series)
+    return _entry(series.mean(), r.stderr, r.converged)
+
+
 def coarse_grain_frames(frames, attrs: dict, *, cutoff: float | None = None,
                         n_bins: int | None = None, wall_exclusion: float | None = None,
                         geometry: str | None = None) -> tuple[xr.Dataset, dict]:
@@ -334,8 +358,10 @@ def coarse_grain_frames(frames, attrs: dict, *, cutoff: float | None = None,
     cutoff, n_bins, exclusion, mode = _analysis_settings(attrs, cutoff, n_bins,
                                                          wall_exclusion, geometry)
     d43 = float(attrs["D43"])
-    cg = profile_frames(frames, cutoff=cutoff * d43, n_bins=n_bins)
+    order = []
+    cg = profile_frames(_recording_order(frames, order), cutoff=cutoff * d43, n_bins=n_bins)
     ds, summary = summarize(cg, attrs, mode=mode, wall_exclusion=exclusion * d43)
+    summary["q6_bar"] = _bulk_order(order, summary["y_analysed"], mode)
     summary.update({"cutoff_D43": cutoff, "wall_exclusion_D43": exclusion, "n_bins": n_bins})
     ds.attrs.update({"kernel_cutoff_D43": cutoff, "wall_exclusion_D43": exclusion})
     return ds, summary

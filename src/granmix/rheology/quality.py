@@ -10,7 +10,12 @@ A point is flagged when
 - the mean normal stress on the top plate missed the imposed pressure by more than
   ``PRESSURE_TOLERANCE`` (1 %) over the sampling window (the servo had not settled);
 - it sampled to a target error and reached its strain cap first (``sampling_ended_by`` is
-  ``"cap"``: its error bars are larger than asked for).
+  ``"cap"``: its error bars are larger than asked for);
+- its analysed bulk is ordered: the mean averaged bond order ``q6_bar`` of its grains
+  (granmix.cg.order) exceeds ``ORDERED_Q6`` = 0.23. Amorphous sheared beds of one size measure
+  0.198-0.213 (standard deviation 0.003 over 30 Lees-Edwards runs from I = 3e-3 to 0.5), size
+  mixtures less; a bed that has formed close-packed layers is weaker and denser than the
+  rheology it is meant to sample (docs/cells.md#ordering-next-to-the-plates).
 
 Flagged points are shown in the sweep summary, drawn hollow in the figures and left out of the
 fits unless asked for (``granmix fit --include-unsteady``).
@@ -22,6 +27,7 @@ import math
 
 I_TOLERANCE = 0.20  # [-] relative distance of measured I from its target
 PRESSURE_TOLERANCE = 0.01  # [-] relative error of the plate's normal stress
+ORDERED_Q6 = 0.23  # [-] bulk mean q6-bar above which the bed counts as ordered
 
 
 def _number(value) -> float | None:
@@ -56,6 +62,9 @@ def run_warnings(row) -> list[str]:
         out.append(f"pressure error {perr:.1%} > {PRESSURE_TOLERANCE:.0%}")
     if get("sampling_ended_by") == "cap":
         out.append("sampling reached max_window_strain before the target errors")
+    q6 = _number(get("q6_bar"))
+    if q6 is not None and q6 > ORDERED_Q6:
+        out.append(f"bulk ordered: q6_bar {q6:.3f} > {ORDERED_Q6} (amorphous: ~0.21)")
     return out
 
 
