@@ -59,6 +59,9 @@ def test_run_warnings_name_each_problem():
     w = run_warnings({**ok, "steady": False, "I": 0.152, "target_inertial_number": 0.4,
                       "pressure_error": 0.03})
     assert w[0] == "not steady" and "62% from its target 0.4" in w[1] and "3.0%" in w[2]
+    # a table read back from CSV holds the text "false": the same warning; not recorded: none
+    assert run_warnings({**ok, "steady": "false"}) == ["not steady"]
+    assert run_warnings({**ok, "steady": float("nan")}) == []
     # within 20 % and 1 %: fine; a top-speed sweep has no target I
     assert run_warnings({**ok, "I": 0.119, "pressure_error": 0.0099}) == []
     assert run_warnings({**ok, "I": 0.5, "target_inertial_number": None}) == []

@@ -48,9 +48,7 @@ def run_warnings(row) -> list[str]:
     """The warnings of one results row (a dict or a pandas row); empty when the point is fine."""
     get = row.get
     out = []
-    steady = get("steady")
-    if steady is not None and not (isinstance(steady, float) and math.isnan(steady)) \
-            and not bool(steady):
+    if reported_unsteady(get("steady")):
         out.append("not steady")
     I, target = _number(get("I")), _number(get("target_inertial_number"))
     if I is not None and target:
