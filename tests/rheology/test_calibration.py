@@ -40,9 +40,10 @@ def _coverage(trials: int):
             for name, entry in entries.items():
                 lo, hi = entry["ci95"]
                 hits[(law, name)] += bool(lo <= truth[law][name] <= hi)
-        for law in ("density_collapse", "friction_mixing"):
-            for y in ("mu", "phi"):
-                p_values[(law, y)].append(cal[law].tests[y]["all"]["p_value"])
+        for law, y in [(law, y) for law in ("density_collapse", "friction_mixing")
+                       for y in ("mu", "phi")] + [("density_collapse", "mu_paired"),
+                                                  ("density_collapse", "phi_paired")]:
+            p_values[(law, y)].append(cal[law].tests[y]["all"]["p_value"])
     return {k: v / trials for k, v in hits.items()}, p_values
 
 
@@ -82,6 +83,11 @@ def test_collapse_and_mixing_tests_reject_data_off_the_law():
     bad = calibrate(_shifted(table, density, "mu", 0.02))
     assert bad["density_collapse"].tests["mu"]["all"]["p_value"] < 1e-6
     assert bad["density_collapse"].tests["phi"]["all"]["p_value"] > 1e-3  # phi untouched
+    # the paired test (against the reference sets' points) rejects it too, with less power:
+    # each difference carries the reference point's error as well
+    assert good["density_collapse"].tests["mu_paired"]["all"]["p_value"] > 1e-3
+    assert bad["density_collapse"].tests["mu_paired"]["all"]["p_value"] < 1e-4
+    assert bad["density_collapse"].tests["phi_paired"]["all"]["p_value"] > 1e-3
     mixtures = [s.label for s in classify(table) if s.family == "friction_mixture"]
     bad = calibrate(_shifted(table, mixtures, "phi", 0.004))
     assert good["friction_mixing"].tests["phi"]["all"]["p_value"] > 1e-3
@@ -95,6 +101,29 @@ def test_collapse_and_mixing_tests_reject_data_off_the_law():
         total = (off["measured"] - off["law"]) / off["z"]
         assert off["z"] - ok["z"] == pytest.approx(0.004 / total, rel=1e-3)
         assert abs(ok["z"]) < 3
+
+
+def test_the_paired_collapse_test_cancels_a_misfit_common_to_every_set():
+    """phi of every one-size set at the reference friction (reference and density sets alike)
+    0.009 (6 standard errors) above the law at two adjacent inertial numbers, the way eq. 9's
+    form misses granmix's phi at I = 0.18: at equal I the paired differences do not change at
+    all, so neither does the test; the same bump on the density sets alone is rejected."""
+    table = synthetic_campaign(11)
+    sets = classify(table)
+    one_size = [s.label for s in sets if s.friction == 0.53 and s.family in
+                ("monodisperse", "density_mixture")]
+    density = [s.label for s in sets if s.label in one_size and s.density != 1050.0]
+    I = np.sort(table["I"].unique())
+    at = table["I"].isin(I[6:8])
+    common = table.copy()
+    common.loc[at & common["sweep"].isin(one_size), "phi"] += 0.009
+    alone = table.copy()
+    alone.loc[at & alone["sweep"].isin(density), "phi"] += 0.009
+    p_none, p_common, p_alone = (
+        calibrate(t, sweep_fits=False)["density_collapse"].tests["phi_paired"]["all"]["p_value"]
+        for t in (table, common, alone))
+    assert p_common == pytest.approx(p_none, rel=1e-6)
+    assert p_alone < 1e-6
 
 
 def test_laws_the_campaign_cannot_calibrate_say_what_is_missing():

@@ -63,7 +63,9 @@ def test_a_campaign_drawn_from_the_paper_reproduces_it(drawn):
     # 95 % intervals: about 1.5 of 30 expected outside (the calibration's coverage test).
     assert sum(r.verdict.startswith("agrees") for r in laws_rows) >= 26
     tests = [r for r in rows if r.section.startswith(("Density collapse", "Friction mixtures"))]
-    assert len(tests) == 4 and sum(r.verdict == "holds" for r in tests) >= 3
+    # density collapse: paired (all, and each of the 3 sets) and against the curve, for mu and
+    # phi; friction mixing for mu and phi. At the 5 % level about 0.6 of 12 reject.
+    assert len(tests) == 12 and sum(r.verdict == "holds" for r in tests) >= 10
     targets = [r for r in rows if "(target)" in r.section]
     assert targets and all(r.verdict.startswith("met") for r in targets)
     fig8 = [r for r in rows if r.result.startswith("Fig. 8, paper's cubic")]

@@ -59,7 +59,7 @@ def print_calibration(cal, console: Console) -> None:
                 continue
             res = groups.get("all")
             if res:
-                console.print(f"  {y}: chi2/n = {res['chi2_dof']:.3g} over {res['n']} runs, "
+                console.print(f"  {y}: chi2/n = {res['chi2_dof']:.3g} over {res['n']} points, "
                               f"p = {res['p_value']:.3g}")
 
 

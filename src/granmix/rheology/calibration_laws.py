@@ -17,6 +17,7 @@ import numpy as np
 
 from granmix.rheology.calibration_fits import (
     agreement,
+    chi2_test,
     effective_sigma,
     joint_fit,
     numeric_jacobian,
@@ -97,6 +98,7 @@ def columns(table) -> dict[str, np.ndarray]:
     """The numeric columns a calibration reads, as arrays (indexing a DataFrame per law and
     sweep costs more than the fits)."""
     names = [f"{k}{e}" for k in ("I", "mu", "phi", "Theta") for e in ("", "_stderr")]
+    names.append("target_inertial_number")
     return {k: table[k].to_numpy(dtype=float) for k in names if k in table.columns}
 
 
@@ -254,8 +256,63 @@ def density_collapse(cols, sweeps, mono: LawResult, mu_ref, rho_ref) -> LawResul
     if tests["mu"]["all"] is None:
         return LawResult("density_collapse", eq, "missing", tuple(s.label for s in sel),
                          missing="standard errors of mu and phi (the test needs them)")
+    refs = [s for s in sweeps if s.label in mono.sweeps]
+    tests.update(_paired_tests(cols, sel, refs, mono.fits, curves))
     return LawResult("density_collapse", eq, "tested", tuple(s.label for s in sel),
                      tests=tests)
+
+
+def _paired_tests(cols, sel, refs, fits, curves) -> dict | None:
+    """Each point of the sweeps ``sel`` against the reference sweeps' points at the same target
+    I (docs/calibration.md#density-collapse): d = r - mean(r_ref), r = y - curve(I) the
+    residual from the fitted curve, so that the curve only carries each point to its measured
+    I and its form's misfit, common to both, cancels. Covariance: the points' own variances
+    (I errors through the curve's slope), the shared reference mean's variance between points
+    of one target, and the coefficients' covariance through d's small dependence on them.
+    {"mu_paired" | "phi_paired": {"all" | label: chi2 test}}; empty without target inertial
+    numbers."""
+    if "target_inertial_number" not in cols or not refs:
+        return {}
+    target = cols["target_inertial_number"]
+    ref_rows = np.concatenate([s.rows for s in refs])
+    ref_pts = points(cols, refs)
+    out = {}
+    for name in ("mu", "phi"):
+        fit = fits[name]
+        theta = np.array([fit.params[k] for k in fit.names])
+
+        def model(th, I, c=curves[name]):
+            return c(I, *th)
+        ref_sigma = ref_pts.sigma(name, model, theta)
+        if ref_sigma is None:
+            continue
+        ref_t = target[ref_rows]
+        per = {}
+        for key, group in {"all": sel, **{s.label: [s] for s in sel}}.items():
+            pts = points(cols, group)
+            sigma = pts.sigma(name, model, theta)
+            t = target[np.concatenate([s.rows for s in group])]
+            match = [np.flatnonzero(np.isclose(ref_t, v, rtol=1e-9)) for v in t]
+            keep = np.array([m.size > 0 for m in match])
+            if sigma is None or not keep.any():
+                per[key] = None
+                continue
+            y, I, sigma = getattr(pts, name)[keep], pts.I[keep], sigma[keep]
+            match = [m for m, k in zip(match, keep, strict=True) if k]
+            ref_y, ref_I = getattr(ref_pts, name), ref_pts.I
+
+            def diff(th, y=y, I=I, match=match, ref_y=ref_y, ref_I=ref_I):
+                ref_r = np.array([np.mean(ref_y[m] - model(th, ref_I[m])) for m in match])
+                return y - model(th, I) - ref_r
+            d = diff(theta)
+            ref_var = np.array([np.sum(ref_sigma[m] ** 2) / m.size**2 for m in match])
+            same = np.array([[np.array_equal(a, b) for b in match] for a in match])
+            G = numeric_jacobian(diff, theta)
+            V = np.diag(sigma**2) + same * np.sqrt(np.outer(ref_var, ref_var)) \
+                + G @ fit.covariance @ G.T
+            per[key] = chi2_test(d, V)
+        out[f"{name}_paired"] = per
+    return out
 
 
 # ------------------------------------------------------------------ eqs. 28-33, Table 1

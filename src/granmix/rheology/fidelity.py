@@ -159,8 +159,18 @@ def test_verdicts(doc: dict) -> list[Verdict]:
                     f"{q}(I) of {lab} on the one monodisperse curve",
                     "independent of diameter"))
     for q in ("mu", "phi"):
+        paired = doc.get("density_collapse", {}).get("tests", {}).get(f"{q}_paired", {})
+        for key in ["all"] + sorted(k for k in paired if k != "all"):
+            sets = "the density sets" if key == "all" else key
+            rows.append(_test(doc, "density_collapse", f"{q}_paired", key,
+                              "Density collapse (Fig. 3)",
+                              f"{q}(I) of {sets} against the reference sets' points at the "
+                              "same target I" + (" (the test; docs/calibration.md"
+                                                 "#density-collapse)" if key == "all" else ""),
+                              "one curve with I built on rho_s"))
         rows.append(_test(doc, "density_collapse", q, "all", "Density collapse (Fig. 3)",
-                          f"{q}(I) of the density sets on the monodisperse curve",
+                          f"{q}(I) of the density sets on the fitted monodisperse curve "
+                          "(eqs. 8-9: tests the collapse and the curves' form together)",
                           "one curve with I built on rho_s"))
         rows.append(_test(doc, "friction_mixing", q, "all",
                           "Friction mixtures (Fig. 5 a-b, eqs. 22-27)",

@@ -93,7 +93,7 @@ def synthetic_campaign(seed: int, *, laws: Laws | None = None, design=PAPER_DESI
             f = np.exp(np.polyval(laws.kim_kamrin_cubic, L))
             Theta = (f / mu) ** (1.0 / laws.scaling_exponent)
         se_mu, se_phi, se_T = mu_rel * mu, np.full(n_points, phi_abs), theta_rel * Theta
-        run = {"sweep": [label] * n_points, "I": I,
+        run = {"sweep": [label] * n_points, "I": I, "target_inertial_number": I,
                "mu": mu + se_mu * rng.standard_normal(n_points), "mu_stderr": se_mu,
                "phi": phi + se_phi * rng.standard_normal(n_points), "phi_stderr": se_phi,
                "Theta": Theta + se_T * rng.standard_normal(n_points), "Theta_stderr": se_T,
