@@ -81,3 +81,40 @@ def test_a_table_without_a_needed_column_is_refused_by_name(column):
     table = _draw(np.random.default_rng(1)).drop(columns=column)
     with pytest.raises(InputError, match=column):
         curve_agreement(table, _draw(np.random.default_rng(2)))
+
+
+def _with_theta(table: pd.DataFrame, theta_factor, rng) -> pd.DataFrame:
+    """Theta of each point from one scaling law, eq. 35 with granmix's reduced-campaign cubic
+    (ln(mu Theta^1/6 / phi^2) = cubic(ln I)), times ``theta_factor`` (array or scalar), then
+    its mu set by the law from that Theta: hotter points are weaker at the same I, as the wall
+    cell's bulk is; 4 % errors in Theta."""
+    from granmix.rheology.scaling_fits import cubic
+
+    coeffs = (0.0095, 0.138, 0.950, 1.033)
+    I, phi = table["I"].to_numpy(), table["phi"].to_numpy()
+    mu_box = table["mu"].to_numpy()
+    theta = (np.exp(cubic(np.log(I), coeffs)) * phi**2 / mu_box) ** 6 * theta_factor
+    mu = np.exp(cubic(np.log(I), coeffs)) * phi**2 / theta ** (1 / 6)
+    se_theta = 0.04 * theta
+    return table.assign(mu=mu * (1 + 0.015 * rng.standard_normal(len(I))),
+                        mu_stderr=0.015 * mu,
+                        Theta=theta + se_theta * rng.standard_normal(len(I)),
+                        Theta_stderr=se_theta)
+
+
+def test_points_hotter_than_the_reference_follow_its_scaling_not_its_mu_of_I():
+    """The reference sweep obeys eq. 35; the compared points at low I are 3x hotter, so their
+    mu is 3^(-1/6) = 0.83 of the reference's there (-12 % to -17 %): mu(I) disagrees, the scaled
+    stress ratio agrees. The same points with mu 10 % lower at unchanged Theta do not follow
+    the scaling either."""
+    rng = np.random.default_rng(5)
+    reference = _with_theta(_draw(rng), 1.0, rng)
+    hot = _with_theta(_draw(rng), np.array([3.0, 3.0, 3.0, 1.0, 1.0, 1.0]), rng)
+    result = curve_agreement(hot, reference)
+    assert not result["mu"]["agree"] and result["scaled"]["agree"]
+    assert result["scaled"]["max_abs_z"] <= 2.0
+    weak = curve_agreement(hot.assign(mu=hot["mu"] * 0.90), reference)
+    assert not weak["scaled"]["agree"]
+    # without Theta in either table the measure is absent, not invented
+    assert "scaled" not in curve_agreement(hot.drop(columns=["Theta", "Theta_stderr"]),
+                                           reference)

@@ -19,6 +19,12 @@ points (dof = their number) is reported with its p-value beside it.
 
 The comparison is at the measured I, not at the target: a wall cell whose bulk lands 10 % below
 its target is still compared on the curve, where its point lies.
+
+When both tables have Theta (with errors), a third measure, ``scaled``, does the same for
+ln(mu Theta^(1/6) / phi^2) against the reference's fitted eq. 35 cubic in ln I
+(:func:`granmix.rheology.scaling_fits.fit_scaling`): whether the compared points follow the
+reference's mu(I, Theta, phi) even where their mu(I) does not, the paper's claim for flows
+whose temperature is not the local one (docs/batch.md#comparing-two-sweeps).
 """
 
 from __future__ import annotations
@@ -30,6 +36,12 @@ from granmix.core.errors import InputError
 from granmix.rheology.calibration_fits import chi2_test, effective_sigma, residual_covariance
 from granmix.rheology.fits import FitError, fit_mu_of_I, fit_phi_of_I
 from granmix.rheology.model import mu_of_I, phi_of_I
+from granmix.rheology.scaling_fits import (
+    cubic,
+    fit_scaling,
+    scaled_relative_error,
+    scaled_stress_ratio,
+)
 
 Z_AGREE = 2.0
 _CURVES = {"mu": (fit_mu_of_I, mu_of_I), "phi": (fit_phi_of_I, phi_of_I)}
@@ -95,8 +107,62 @@ def curve_agreement(points: pd.DataFrame, reference: pd.DataFrame) -> dict:
         out[name] = {"reference_fit": {k: float(fit.params[k]) for k in fit.names},
                      "birge_factor": float(scale), **test,
                      "agree": bool(np.all(np.abs(z) <= Z_AGREE))}
+    if all(c in t.columns for t in (pts, ref) for c in ("Theta", "Theta_stderr")):
+        scaled = _scaled_agreement(pts, ref)
+        if scaled is not None:
+            test, z, y, predicted = scaled
+            out["scaled"] = test
+            for k, row in enumerate(rows):
+                row.update(scaled=float(y[k]), scaled_reference=float(predicted[k]),
+                           scaled_z=float(z[k]))
     out["points"] = rows
     return out
+
+
+def _scaled_log(table: pd.DataFrame):
+    """ln(mu Theta^p / phi^2) of a table's rows and its standard error (first order)."""
+    mu, Theta, phi = (table[c].to_numpy(float) for c in ("mu", "Theta", "phi"))
+    y = np.log(scaled_stress_ratio(mu, Theta, phi))
+    err = scaled_relative_error(mu, Theta, phi, mu_err=table["mu_stderr"].to_numpy(float),
+                                Theta_err=table["Theta_stderr"].to_numpy(float),
+                                phi_err=table["phi_stderr"].to_numpy(float))
+    return y, err
+
+
+def _scaled_agreement(pts: pd.DataFrame, ref: pd.DataFrame):
+    """(test, z, y, curve) of the ``scaled`` measure (module docstring); None when Theta is
+    not usable in either table or the reference's cubic cannot be fitted."""
+    ok_p = np.isfinite(pts["Theta"].to_numpy(float)) & (pts["Theta"].to_numpy(float) > 0)
+    ok_r = np.isfinite(ref["Theta"].to_numpy(float)) & (ref["Theta"].to_numpy(float) > 0)
+    if not ok_p.all() or ok_r.sum() < 5:
+        return None
+    ref = ref[ok_r]
+    I_ref_err = ref["I_stderr"].to_numpy(float) if "I_stderr" in ref.columns else None
+    try:
+        fit = fit_scaling(ref["I"].to_numpy(float), ref["mu"].to_numpy(float),
+                          ref["Theta"].to_numpy(float), ref["phi"].to_numpy(float),
+                          mu_err=ref["mu_stderr"].to_numpy(float),
+                          Theta_err=ref["Theta_stderr"].to_numpy(float),
+                          phi_err=ref["phi_stderr"].to_numpy(float), I_err=I_ref_err)
+    except (FitError, ValueError, InputError):
+        return None
+    theta = np.array([fit.params[k] for k in fit.names])
+    I = pts["I"].to_numpy(float)
+    L = np.log(I)
+    y, err = _scaled_log(pts)
+    if "I_stderr" in pts.columns:  # the I error through the cubic's slope, in ln I
+        c3, c2, c1 = theta[:3]
+        slope = 3 * c3 * L**2 + 2 * c2 * L + c1
+        err = np.sqrt(err**2 + (slope * np.nan_to_num(pts["I_stderr"].to_numpy(float)) / I)**2)
+    # the fit's covariance already carries its Birge factor; the points' variances get it too
+    r, V = residual_covariance(y, err, lambda th: cubic(L, th), theta,
+                               fit.covariance, error_scale=fit.covariance_scale)
+    test = chi2_test(r, V)
+    z = r / np.sqrt(np.diag(V))
+    test = {"reference_fit": {k: float(fit.params[k]) for k in fit.names},
+            "birge_factor": float(fit.covariance_scale), **test,
+            "agree": bool(np.all(np.abs(z) <= Z_AGREE))}
+    return test, z, y, y - r
 
 
 def agreement_table(result: dict) -> list[str]:
@@ -107,8 +173,14 @@ def agreement_table(result: dict) -> list[str]:
         lines.append(f"| {r['job']} | {r['I']:.4g} | {r['mu']:.4f} +- {r['mu_stderr']:.4f} | "
                      f"{r['mu_reference']:.4f} | {r['mu_z']:+.1f} | {r['phi']:.4f} +- "
                      f"{r['phi_stderr']:.4f} | {r['phi_reference']:.4f} | {r['phi_z']:+.1f} |")
+    if "scaled" in result:
+        lines += ["", "| job | I | ln(mu Theta^1/6 / phi^2) | reference cubic (eq. 35) | z |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {r['job']} | {r['I']:.4g} | {r['scaled']:+.4f} | "
+                  f"{r['scaled_reference']:+.4f} | {r['scaled_z']:+.1f} |"
+                  for r in result["points"]]
     lines.append("")
-    for name in ("mu", "phi"):
+    for name in [n for n in ("mu", "phi", "scaled") if n in result]:
         t = result[name]
         lines.append(f"- {name}: {'agree' if t['agree'] else 'do not agree'} (every |z| <= "
                      f"{result['z_agree']:g}: max |z| {t['max_abs_z']:.1f}); chi2 "
