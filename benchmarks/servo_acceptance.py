@@ -37,7 +37,7 @@ from granmix.config.examples import example
 from granmix.config.run import RunConfig
 from granmix.protocol import ProtocolRun, ProtocolSpec
 from granmix.protocol.machine import COMPACTION_CHUNKS
-from granmix.rheology.measures import coarse_grain_run
+from granmix.rheology.measures import coarse_grain_run, velocity_profile_shape
 
 RECORD_EVERY = 20  # steps between two records of the plate's vertical velocity
 
@@ -137,11 +137,7 @@ def measure(cfg: RunConfig, out: Path, info: dict, vy: np.ndarray) -> dict:
     y = ds["y"].values[mask]
     vx = ds["velocity"].values[mask, 0]
     coef = np.polyfit(y, vx, 1)
-    r2 = 1.0 - (vx - np.polyval(coef, y)).var() / vx.var()
-    mid = 0.5 * (y[0] + y[-1])
-    lower, upper = y <= mid, y >= mid
-    rate_lo = np.polyfit(y[lower], vx[lower], 1)[0]
-    rate_up = np.polyfit(y[upper], vx[upper], 1)[0]
+    shape = velocity_profile_shape(y, vx)
     V = info["V"]
     bottom, top = ds.attrs["bottom_y"], ds.attrs["top_y"]
     syy = float(ds["stress"].values[mask, 1, 1].mean())
@@ -151,7 +147,7 @@ def measure(cfg: RunConfig, out: Path, info: dict, vy: np.ndarray) -> dict:
         "I_target": cfg.state.inertial_number or info["I_target"], "V": info["V"],
         "n_free": info["n_free"],
         "wall_time_s": round(info["wall_time"], 1), "steady": info["steady"],
-        "rate_ratio": rate_up / rate_lo, "r2": r2,
+        "rate_ratio": shape["rate_ratio_upper_lower"], "r2": shape["r2"],
         "I_bulk": summary["I"]["value"], "I_bulk_err": summary["I"]["stderr"],
         "I_yy": abs(gammadot) * D / math.sqrt(syy / rho_s),
         "gammadot_over_V_gap": gammadot / (V / info["gap"]),

@@ -18,6 +18,7 @@ from granmix.rheology.measures import (
     pressure,
     shear_stress_ratio,
     snapshot_bulk,
+    velocity_profile_shape,
 )
 
 D = 0.005
@@ -152,6 +153,24 @@ def test_simple_shear_bulk_values_match_the_prescribed_state():
     assert ds["mu"].attrs["units"] == "1" and ds["P"].attrs["units"] == "Pa"
     # the analysed grains of the fcc lattice have the crystal's bond order (granmix.cg.order)
     assert summary["q6_bar"]["value"] == pytest.approx(0.5745, abs=1e-3)
+    # ... and its imposed linear profile is one line (the velocity noise leaves R^2 ~ 1)
+    assert summary["velocity_profile"]["r2"] > 0.99
+    assert summary["velocity_profile"]["rate_ratio_upper_lower"] == pytest.approx(1.0, abs=0.1)
+
+
+def test_velocity_profile_shape_of_lines_kinks_and_bands():
+    y = np.linspace(0.0, 0.1, 40)
+    line = velocity_profile_shape(y, 3.0 * y - 0.2)
+    assert line["r2"] == pytest.approx(1.0) and line["rate_ratio_upper_lower"] == \
+        pytest.approx(1.0)
+    # a kink at mid-height: slope 1 below, 3 above (the halves' lines are exact)
+    kinked = velocity_profile_shape(y, np.where(y < 0.05, y, 0.05 + 3.0 * (y - 0.05)))
+    assert kinked["rate_ratio_upper_lower"] == pytest.approx(3.0, rel=1e-9)
+    # a band at the top plate of width 1/20 of the gap: far from one line
+    band = velocity_profile_shape(y, np.exp((y - 0.1) / 0.005))
+    assert band["r2"] < 0.7 and band["rate_ratio_upper_lower"] > 100
+    nan = velocity_profile_shape(y[:3], y[:3])
+    assert np.isnan(nan["r2"]) and np.isnan(nan["rate_ratio_upper_lower"])
 
 
 def test_bulk_stderr_follows_the_spread_of_independent_runs():

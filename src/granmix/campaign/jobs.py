@@ -74,6 +74,8 @@ def results_row(job_dir: Path) -> dict:
     # Bond order: optional, so that a folder coarse-grained before it was measured stays complete.
     order = summary.get("q6_bar")
     row["q6_bar"] = order.get("value") if isinstance(order, dict) else None
+    shape = summary.get("velocity_profile")
+    row["profile_r2"] = shape.get("r2") if isinstance(shape, dict) else None
     row["warnings"] = "; ".join(run_warnings(row))
     return row
 

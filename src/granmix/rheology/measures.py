@@ -110,6 +110,27 @@ def shear_rate_fit(y, vx) -> float:
     return float(np.polyfit(y[ok], vx[ok], 1)[0])
 
 
+def velocity_profile_shape(y, vx) -> dict:
+    """How far the time-averaged bulk profile V_x(y) is from one straight line (simple shear):
+    ``r2``, R^2 of the least-squares line through the bins, and ``rate_ratio_upper_lower``,
+    the slope of the upper half's line over the lower half's (halves split at mid-height).
+    A shear band, a creeping layer or a wandering localisation lowers R^2 (docs/measures.md).
+    NaN entries when fewer than 4 finite bins."""
+    y, vx = np.asarray(y, float), np.asarray(vx, float)
+    ok = np.isfinite(vx)
+    y, vx = y[ok], vx[ok]
+    if y.size < 4 or not vx.var() > 0:
+        return {"r2": float("nan"), "rate_ratio_upper_lower": float("nan")}
+    line = np.polyfit(y, vx, 1)
+    mid = 0.5 * (y.min() + y.max())
+    lower, upper = y <= mid, y >= mid
+    rate_lower = np.polyfit(y[lower], vx[lower], 1)[0]
+    rate_upper = np.polyfit(y[upper], vx[upper], 1)[0]
+    return {"r2": float(1.0 - (vx - np.polyval(line, y)).var() / vx.var()),
+            "rate_ratio_upper_lower": float(rate_upper / rate_lower) if rate_lower != 0
+            else float("nan")}
+
+
 def shear_rate_local(y, vx) -> np.ndarray:
     """dV_x/dy [1/s] per bin by centred differences (one-sided at the ends)."""
     return np.gradient(np.asarray(vx, float), np.asarray(y, float), axis=-1)
@@ -258,6 +279,9 @@ def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.
             summary[key] = _entry(bulk[key], r.stderr, r.converged)
         else:
             summary[key] = _entry(bulk[key], float("nan"), False)
+    if mode in ("simple_shear", "lees_edwards"):  # one homogeneous shear is what it measures
+        summary["velocity_profile"] = {k: _entry(v, float("nan"))["value"] for k, v in
+                                       velocity_profile_shape(y[mask], vx[mask]).items()}
     phases = cg.phase_summary(mask)  # a mixture: each phase's concentration and stress shares
     if phases:
         summary["phases"] = phases

@@ -11,6 +11,13 @@ A point is flagged when
   ``PRESSURE_TOLERANCE`` (1 %) over the sampling window (the servo had not settled);
 - it sampled to a target error and reached its strain cap first (``sampling_ended_by`` is
   ``"cap"``: its error bars are larger than asked for);
+- its time-averaged bulk velocity profile is not one straight line: ``profile_r2`` (R^2 of
+  the line through the analysed bins, simple shear and Lees-Edwards runs) below
+  ``LINEAR_PROFILE_R2`` = 0.98. The Lees-Edwards runs of the reduced campaign measure
+  0.991-0.9999; the 12 and 20 D43 wall cells below I ~ 0.1 measure 0.54-0.986, their shear
+  localised near one plate or both over a creeping centre: such a point is an average over
+  inertial numbers 10-30x apart, not a state of homogeneous shear
+  (docs/cells.md#wall-cell-against-lees-edwards);
 - its analysed bulk is ordered: the mean averaged bond order ``q6_bar`` of its grains
   (granmix.cg.order) exceeds ``ORDERED_Q6`` = 0.23. Amorphous sheared beds of one size measure
   0.198-0.213 (standard deviation 0.003 over 30 Lees-Edwards runs from I = 3e-3 to 0.5), size
@@ -28,6 +35,7 @@ import math
 I_TOLERANCE = 0.20  # [-] relative distance of measured I from its target
 PRESSURE_TOLERANCE = 0.01  # [-] relative error of the plate's normal stress
 ORDERED_Q6 = 0.23  # [-] bulk mean q6-bar above which the bed counts as ordered
+LINEAR_PROFILE_R2 = 0.98  # [-] R^2 of the bulk velocity profile's line below which it is not
 
 
 def _number(value) -> float | None:
@@ -60,6 +68,10 @@ def run_warnings(row) -> list[str]:
         out.append(f"pressure error {perr:.1%} > {PRESSURE_TOLERANCE:.0%}")
     if get("sampling_ended_by") == "cap":
         out.append("sampling reached max_window_strain before the target errors")
+    r2 = _number(get("profile_r2"))
+    if r2 is not None and r2 < LINEAR_PROFILE_R2:
+        out.append(f"velocity profile not linear: R^2 {r2:.3f} < {LINEAR_PROFILE_R2} "
+                   "(shear localised)")
     q6 = _number(get("q6_bar"))
     if q6 is not None and q6 > ORDERED_Q6:
         out.append(f"bulk ordered: q6_bar {q6:.3f} > {ORDERED_Q6} (amorphous: ~0.21)")
