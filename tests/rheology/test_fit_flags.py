@@ -75,10 +75,10 @@ def test_run_warnings_name_each_problem():
     assert run_warnings({**ok, "q6_bar": 0.213}) == []
     assert run_warnings({**ok, "q6_bar": None}) == []
     # a localised shear (the 20 D43 wall cell at target I = 0.0083 measured R^2 0.735); the
-    # Lees-Edwards runs measure >= 0.991
+    # the reduced campaign's Lees-Edwards runs measure >= 0.987
     assert run_warnings({**ok, "profile_r2": 0.735}) == [
         "velocity profile not linear: R^2 0.735 < 0.98 (shear localised)"]
-    assert run_warnings({**ok, "profile_r2": 0.991}) == []
+    assert run_warnings({**ok, "profile_r2": 0.987}) == []
 
 
 def test_fit_leaves_out_runs_with_warnings_unless_asked(tmp_path, capsys):

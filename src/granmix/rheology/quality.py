@@ -13,8 +13,9 @@ A point is flagged when
   ``"cap"``: its error bars are larger than asked for);
 - its time-averaged bulk velocity profile is not one straight line: ``profile_r2`` (R^2 of
   the line through the analysed bins, simple shear and Lees-Edwards runs) below
-  ``LINEAR_PROFILE_R2`` = 0.98. The Lees-Edwards runs of the reduced campaign measure
-  0.991-0.9999; the 12 and 20 D43 wall cells below I ~ 0.1 measure 0.54-0.986, their shear
+  ``LINEAR_PROFILE_R2`` = 0.98. The 156 Lees-Edwards runs of the reduced campaign measure
+  0.987-0.99998 (its one-size runs >= 0.996); the 12 and 20 D43 wall cells below I ~ 0.05
+  measure 0.54-0.986, their shear
   localised near one plate or both over a creeping centre: such a point is an average over
   inertial numbers 10-30x apart, not a state of homogeneous shear
   (docs/cells.md#wall-cell-against-lees-edwards);
