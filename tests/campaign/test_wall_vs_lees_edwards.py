@@ -4,7 +4,8 @@ grains (docs/cells.md#wall-cell-against-lees-edwards).
 The committed wall-cell sweep config (campaigns/paper/results/wall_vs_le/, six inertial numbers
 from 3e-3 to 0.5, plate speed matched to the target bulk I) and the reduced campaign's sweep of
 the same grains (rho_s = 1050 kg/m^3, 5 mm, mu_p = 0.53, P = 2 kPa) run from scratch, once for
-both tests. About an hour on two cores: ``pytest -m slow tests/campaign/test_wall_vs_lees_edwards.py``.
+both tests. About an hour on two cores:
+``pytest -m slow tests/campaign/test_wall_vs_lees_edwards.py``.
 
 1. The wall cell's bulk points on the box's mu(I), phi(I) within combined errors at every
    point (``granmix.rheology.curve_agreement``: every |z| <= 2), each at its measured I.

@@ -262,7 +262,7 @@ def density_collapse(cols, sweeps, mono: LawResult, mu_ref, rho_ref) -> LawResul
                      tests=tests)
 
 
-def _paired_tests(cols, sel, refs, fits, curves) -> dict | None:
+def _paired_tests(cols, sel, refs, fits, curves) -> dict:
     """Each point of the sweeps ``sel`` against the reference sweeps' points at the same target
     I (docs/calibration.md#density-collapse): d = r - mean(r_ref), r = y - curve(I) the
     residual from the fitted curve, so that the curve only carries each point to its measured

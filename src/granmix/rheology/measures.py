@@ -280,7 +280,7 @@ def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.
         else:
             summary[key] = _entry(bulk[key], float("nan"), False)
     if mode in ("simple_shear", "lees_edwards"):  # one homogeneous shear is what it measures
-        summary["velocity_profile"] = {k: _entry(v, float("nan"))["value"] for k, v in
+        summary["velocity_profile"] = {k: v if math.isfinite(v) else None for k, v in
                                        velocity_profile_shape(y[mask], vx[mask]).items()}
     phases = cg.phase_summary(mask)  # a mixture: each phase's concentration and stress shares
     if phases:
