@@ -101,7 +101,11 @@ def test_a_chained_sweep_stopped_midway_resumes_and_completes(tmp_path):
     with the first job complete, the second checkpointed, the third not started; the same
     call again keeps the first, resumes the second from its checkpoint and runs the third from
     the second's final state."""
-    s = sweep([0.5, 0.4, 0.3], True, checkpoint={"every_steps": 1000})
+    # 5 strain of sampling: the second job must outlast the parent's poll for the signal
+    # (POLL_SECONDS = 0.5 s) after its first checkpoint; with 1 strain it ran 0.5 s in all on
+    # an idle 2-core machine and finished before the stop request was written.
+    s = sweep([0.5, 0.4, 0.3], True, checkpoint={"every_steps": 1000},
+              sampling={"window_strain": 5.0})
     out = tmp_path / "out"
     order = [j for j in s.chain_starts()]
     second = out / "runs" / order[1] / "checkpoints"
