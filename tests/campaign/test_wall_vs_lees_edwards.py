@@ -15,8 +15,9 @@ both tests. About an hour on two cores:
    failure the day the wall cell reproduces the box, and its reason is then to be removed.
 2. What does hold: the wall points whose bulk is amorphous (q6_bar <= 0.23) lie on the box's
    own scaling, ln(mu Theta^1/6 / phi^2) against its fitted eq. 35 cubic (committed runs:
-   |z| <= 1.2 at four points). Judged by the chi2 of those points, p >= 0.01, so that a
-   realisation fails it by chance once in a hundred.
+   |z| <= 1.2 at four points; in the paper's 10 x 10 x 20 D43 cell at all five). Judged by
+   the chi2 of those points, p >= 0.01, so that a realisation fails it by chance once in a
+   hundred.
 """
 
 from pathlib import Path
