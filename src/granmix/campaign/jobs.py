@@ -71,7 +71,8 @@ def results_row(job_dir: Path) -> dict:
         entry = summary.get(k, {})
         row[k] = entry.get("value")
         row[f"{k}_stderr"] = entry.get("stderr")
-    # Bond order: optional, so that a folder coarse-grained before it was measured stays complete.
+    # Structure measures (bond order, profile shape): optional, so that a folder coarse-grained
+    # before they were measured stays complete.
     order = summary.get("q6_bar")
     row["q6_bar"] = order.get("value") if isinstance(order, dict) else None
     shape = summary.get("velocity_profile")

@@ -14,16 +14,16 @@ A point is flagged when
 - its time-averaged bulk velocity profile is not one straight line: ``profile_r2`` (R^2 of
   the line through the analysed bins, simple shear and Lees-Edwards runs) below
   ``LINEAR_PROFILE_R2`` = 0.98. The 156 Lees-Edwards runs of the reduced campaign measure
-  0.987-0.99998 (its one-size runs >= 0.996); the 12 and 20 D43 wall cells below I ~ 0.05
-  measure 0.54-0.986, their shear
-  localised near one plate or both over a creeping centre: such a point is an average over
-  inertial numbers 10-30x apart, not a state of homogeneous shear
+  0.987-0.99998 (its one-size runs >= 0.996); 6 x 6 D43 wall cells below I ~ 0.05 measure
+  0.54-0.986, their shear localised near one plate or both over a creeping centre: such a point
+  is an average over inertial numbers 10-50x apart, not a state of homogeneous shear
   (docs/cells.md#wall-cell-against-lees-edwards);
 - its analysed bulk is ordered: the mean averaged bond order ``q6_bar`` of its grains
   (granmix.cg.order) exceeds ``ORDERED_Q6`` = 0.23. Amorphous sheared beds of one size measure
-  0.198-0.213 (standard deviation 0.003 over 30 Lees-Edwards runs from I = 3e-3 to 0.5), size
-  mixtures less; a bed that has formed close-packed layers is weaker and denser than the
-  rheology it is meant to sample (docs/cells.md#ordering-next-to-the-plates).
+  0.202-0.218 (standard deviation 0.003 over the 132 one-size Lees-Edwards runs of the reduced
+  campaign, I = 3e-3 to 0.5), size mixtures 0.151-0.183; a bed that has formed close-packed
+  layers is weaker and denser than the rheology it is meant to sample
+  (docs/cells.md#ordering-next-to-the-plates).
 
 Flagged points are shown in the sweep summary, drawn hollow in the figures and left out of the
 fits unless asked for (``granmix fit --include-unsteady``).
