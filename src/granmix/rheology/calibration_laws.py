@@ -308,8 +308,8 @@ def _paired_tests(cols, sel, refs, fits, curves) -> dict:
             ref_var = np.array([np.sum(ref_sigma[m] ** 2) / m.size**2 for m in match])
             same = np.array([[np.array_equal(a, b) for b in match] for a in match])
             G = numeric_jacobian(diff, theta)
-            V = np.diag(sigma**2) + same * np.sqrt(np.outer(ref_var, ref_var)) \
-                + G @ fit.covariance @ G.T
+            # points paired with the same reference points share that mean's variance
+            V = np.diag(sigma**2) + same * ref_var[:, None] + G @ fit.covariance @ G.T
             per[key] = chi2_test(d, V)
         out[f"{name}_paired"] = per
     return out

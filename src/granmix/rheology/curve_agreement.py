@@ -78,6 +78,8 @@ def curve_agreement(points: pd.DataFrame, reference: pd.DataFrame) -> dict:
     out: dict = {"z_agree": Z_AGREE, "n_reference": len(ref), "n_points": len(pts)}
     rows = [{"job": str(pts["job"].iloc[k]) if "job" in pts.columns else str(k),
              "I": float(I[k])} for k in range(len(pts))]
+    # effective variance, as the fits weigh their points (an unknown I error counts 0)
+    I_err = np.nan_to_num(pts["I_stderr"].to_numpy(float)) if "I_stderr" in pts.columns else None
     for name, (fitter, curve) in _CURVES.items():
         try:
             fit = fitter(ref["I"].to_numpy(float), ref[name].to_numpy(float),
@@ -86,29 +88,18 @@ def curve_agreement(points: pd.DataFrame, reference: pd.DataFrame) -> dict:
         except (FitError, ValueError) as exc:
             raise InputError("reference sweep", f"its {name}(I) cannot be fitted ({exc})",
                              "a sweep of at least 4 state points over a range of I") from None
-        theta = np.array([fit.params[k] for k in fit.names])
         y = pts[name].to_numpy(float)
-        # effective variance, as the fits weigh their points (an unknown I error counts 0)
-        I_err = (np.nan_to_num(pts["I_stderr"].to_numpy(float)) if "I_stderr" in pts.columns
-                 else None)
-        err = effective_sigma(lambda th, x, c=curve: c(x, *th), theta, I,
+        err = effective_sigma(lambda th, x, c=curve: c(x, *th), _params(fit), I,
                               pts[f"{name}_stderr"].to_numpy(float), I_err)
-        scale = fit.covariance_scale if fit.weighted else 1.0
-        r, V = residual_covariance(y, err, lambda th, c=curve: c(I, *th), theta,
-                                   fit.covariance, error_scale=scale)
-        test = chi2_test(r, V)
-        predicted = y - r
-        z = r / np.sqrt(np.diag(V))
+        out[name], z, predicted = _judged(y, err, lambda th, x, c=curve: c(x, *th), I, fit,
+                                          fit.covariance_scale if fit.weighted else 1.0)
         for k, row in enumerate(rows):
             row[name] = float(y[k])
             row[f"{name}_stderr"] = float(err[k])
             row[f"{name}_reference"] = float(predicted[k])
             row[f"{name}_z"] = float(z[k])
-        out[name] = {"reference_fit": {k: float(fit.params[k]) for k in fit.names},
-                     "birge_factor": float(scale), **test,
-                     "agree": bool(np.all(np.abs(z) <= Z_AGREE))}
     if all(c in t.columns for t in (pts, ref) for c in ("Theta", "Theta_stderr")):
-        scaled = _scaled_agreement(pts, ref)
+        scaled = _scaled_agreement(pts, ref, I_err)
         if scaled is not None:
             test, z, y, predicted = scaled
             out["scaled"] = test
@@ -129,9 +120,26 @@ def _scaled_log(table: pd.DataFrame):
     return y, err
 
 
-def _scaled_agreement(pts: pd.DataFrame, ref: pd.DataFrame):
+def _params(fit) -> np.ndarray:
+    return np.array([fit.params[k] for k in fit.names])
+
+
+def _judged(y, err, model, I, fit, scale: float):
+    """(test, z, curve) of points y +- err against ``model(theta, I)`` at the reference fit's
+    coefficients and covariance, the point variances times ``scale`` (module docstring)."""
+    r, V = residual_covariance(y, err, lambda th: model(th, I), _params(fit), fit.covariance,
+                               error_scale=scale)
+    z = r / np.sqrt(np.diag(V))
+    test = {"reference_fit": {k: float(fit.params[k]) for k in fit.names},
+            "birge_factor": float(scale), **chi2_test(r, V),
+            "agree": bool(np.all(np.abs(z) <= Z_AGREE))}
+    return test, z, y - r
+
+
+def _scaled_agreement(pts: pd.DataFrame, ref: pd.DataFrame, I_err):
     """(test, z, y, curve) of the ``scaled`` measure (module docstring); None when Theta is
-    not usable in either table or the reference's cubic cannot be fitted."""
+    not usable in either table or the reference's cubic cannot be fitted. ``I_err``: the
+    compared points' I errors (None: none)."""
     ok_p = np.isfinite(pts["Theta"].to_numpy(float)) & (pts["Theta"].to_numpy(float) > 0)
     ok_r = np.isfinite(ref["Theta"].to_numpy(float)) & (ref["Theta"].to_numpy(float) > 0)
     if not ok_p.all() or ok_r.sum() < 5:
@@ -146,23 +154,15 @@ def _scaled_agreement(pts: pd.DataFrame, ref: pd.DataFrame):
                           phi_err=ref["phi_stderr"].to_numpy(float), I_err=I_ref_err)
     except (FitError, ValueError, InputError):
         return None
-    theta = np.array([fit.params[k] for k in fit.names])
     I = pts["I"].to_numpy(float)
-    L = np.log(I)
     y, err = _scaled_log(pts)
-    if "I_stderr" in pts.columns:  # the I error through the cubic's slope, in ln I
-        c3, c2, c1 = theta[:3]
-        slope = 3 * c3 * L**2 + 2 * c2 * L + c1
-        err = np.sqrt(err**2 + (slope * np.nan_to_num(pts["I_stderr"].to_numpy(float)) / I)**2)
+
+    def model(th, x):
+        return cubic(np.log(x), th)
+    err = effective_sigma(model, _params(fit), I, err, I_err)
     # the fit's covariance already carries its Birge factor; the points' variances get it too
-    r, V = residual_covariance(y, err, lambda th: cubic(L, th), theta,
-                               fit.covariance, error_scale=fit.covariance_scale)
-    test = chi2_test(r, V)
-    z = r / np.sqrt(np.diag(V))
-    test = {"reference_fit": {k: float(fit.params[k]) for k in fit.names},
-            "birge_factor": float(fit.covariance_scale), **test,
-            "agree": bool(np.all(np.abs(z) <= Z_AGREE))}
-    return test, z, y, y - r
+    test, z, predicted = _judged(y, err, model, I, fit, fit.covariance_scale)
+    return test, z, y, predicted
 
 
 def agreement_table(result: dict) -> list[str]:
