@@ -23,11 +23,11 @@ old: what a user does today: independent runs from fresh packings, every point w
   not pay it).
 new: one chained sweep (``[sweep] chain = true``, docs/protocol.md#chained-sweeps) that
   samples to the targets (``target_mu_stderr`` / ``target_phi_stderr``, at least ``--window``,
-  at most ``--max-window`` strain).
+  at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers.
 
-Both run as ``granmix sweep`` does, on a local pool of ``--workers`` processes (default 1: a
-chain is sequential, so with W workers the old independent curve can be up to W times faster
-while the new one is not; the speed-up is stated for the given W). A small chained sweep with
+Both run as ``granmix sweep`` does, on a local pool of ``--workers`` = W processes (default 1;
+the old curve's independent points and the new curve's W chains share the W workers alike; the
+speed-up is stated for the given W). A small chained sweep with
 targets runs first, untimed, so that neither side pays the kernels' compilation. Each point's
 errors, sampling strain, run wall time and start are printed, then the totals, and last
 ``time-to-curve speedup new/old: X`` (old wall / new wall). Results go to
@@ -65,11 +65,13 @@ def base_config(args, box: float) -> dict:
             "state": {"pressure": 2000.0}, "protocol": dict(REDUCED_PROTOCOL)}
 
 
-def sweep_of(base: dict, points: list[float], sampling: dict, chain: bool) -> SweepConfig:
+def sweep_of(base: dict, points: list[float], sampling: dict, chains: int = 0) -> SweepConfig:
+    """The curve's sweep: independent points (``chains = 0``) or that many chains."""
+    chain = {"chain": True, "chains": min(chains, len(points))} if chains else {}
     return SweepConfig.from_dict({**base, "sampling": {"interval_strain": INTERVAL_STRAIN,
                                                        **sampling},
-                                  "sweep": {"inertial_numbers": points, "chain": chain,
-                                            "label": "new" if chain else "old"}})
+                                  "sweep": {"inertial_numbers": points, **chain,
+                                            "label": "new" if chains else "old"}})
 
 
 def timed_sweep(sweep: SweepConfig, out: Path, workers: int) -> tuple[float, list[dict]]:
@@ -115,7 +117,7 @@ def warm_up(base: dict, tmp: Path, workers: int) -> None:
              "protocol": {"compaction_time": 2.0, "ramp_strain": 0.05,
                           "steady_window_strain": 0.2, "max_transient_strain": 0.2}}
     sampling = {"window_strain": 0.1, "target_mu_stderr": 1e-6, "max_window_strain": 0.2}
-    run_sweep(sweep_of(small, [0.4, 0.5], sampling, chain=True), tmp / "warm-up",
+    run_sweep(sweep_of(small, [0.4, 0.5], sampling, chains=1), tmp / "warm-up",
               workers=workers, quiet=True)
 
 
@@ -158,14 +160,14 @@ def main(argv=None) -> float:
         new_sampling = {"window_strain": args.window, "target_mu_stderr": args.target_mu,
                         "target_phi_stderr": args.target_phi,
                         "max_window_strain": args.max_window}
-        new_wall, new = timed_sweep(sweep_of(base, points, new_sampling, chain=True),
+        new_wall, new = timed_sweep(sweep_of(base, points, new_sampling, args.workers),
                                     tmp / "new", args.workers)
         print(f"new (chained, sampling to target): {new_wall:.1f} s")
         for p in new:
             print(describe(p, args), flush=True)
         tries, window = [], args.window
         while True:
-            wall, old = timed_sweep(sweep_of(base, points, {"window_strain": window}, False),
+            wall, old = timed_sweep(sweep_of(base, points, {"window_strain": window}),
                                     tmp / f"old-{window:g}", args.workers)
             ok = all(meets(p, args) for p in old)
             tries.append({"window": window, "wall": wall, "points": old, "all_meet": ok})

@@ -17,6 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
+import granmix.campaign.sweep
 from granmix.campaign.interrupt import SweepInterrupted
 from granmix.campaign.run.checkpoint import checkpoint_paths
 from granmix.campaign.sweep import plan, run_sweep
@@ -36,16 +37,17 @@ BOX = {
 N_SIGMA = 4.0
 
 
-def sweep(points, chain, **change):
+def sweep(points, chain, chains=1, **change):
     doc = json.loads(json.dumps(BOX))
     for key, value in change.items():
         doc[key] = {**doc.get(key, {}), **value}
     return SweepConfig.from_dict({**doc, "sweep": {"inertial_numbers": points, "chain": chain,
+                                                   "chains": chains,
                                                    "label": "chain" if chain else "indep"}})
 
 
-def run(s, out):
-    with ThreadPoolExecutor(1) as pool:
+def run(s, out, threads=1):
+    with ThreadPoolExecutor(threads) as pool:
         return run_sweep(s, out, executor=pool, quiet=True)
 
 
@@ -67,10 +69,11 @@ def _check_chain(s, out, table):
     starts = s.chain_starts()
     for job, start in starts.items():
         assert record(out, job)["started_from"] == (start or "compaction")
-    first = next(j for j, st in starts.items() if st is None)
-    # the chain starts at its highest inertial number
-    assert table.set_index("job").loc[first, "target_inertial_number"] == table[
-        "target_inertial_number"].max()
+    heads = [j for j, st in starts.items() if st is None]
+    # the chains start at the highest inertial numbers
+    top = sorted(table["target_inertial_number"], reverse=True)[:len(heads)]
+    assert sorted(table.set_index("job").loc[heads, "target_inertial_number"],
+                  reverse=True) == top
 
 
 def test_a_chained_point_agrees_with_an_independent_one(tmp_path):
@@ -81,6 +84,24 @@ def test_a_chained_point_agrees_with_an_independent_one(tmp_path):
     _check_chain(chained_sweep, tmp_path / "chained", chained)
     independent = run(sweep([0.3], False), tmp_path / "independent")
     assert_same_within_errors(chained, independent, [0.3])
+
+
+def test_two_chains_run_side_by_side(tmp_path, monkeypatch):
+    """chains = 2 with 4 workers: a local pool of two (one job per chain at a time; one chain
+    used a pool of one), and every job starts from its own chain's neighbour."""
+    sizes = []
+
+    def pool_of(n):  # threads instead of processes: the kernels are compiled in this one
+        sizes.append(n)
+        return ThreadPoolExecutor(n)
+
+    monkeypatch.setattr(granmix.campaign.sweep, "local_executor", pool_of)
+    s = sweep([0.5, 0.4, 0.3], True, chains=2)
+    out = tmp_path / "two"
+    table = run_sweep(s, out, workers=4, quiet=True)
+    assert sizes == [2]
+    _check_chain(s, out, table)
+    assert list(s.chain_starts().values()).count(None) == 2
 
 
 @pytest.mark.slow

@@ -92,6 +92,11 @@ def test_replicas_run_each_point_from_further_seeds_and_keep_the_first_realisati
     ({"sweep": {"inertial_numbers": [0.1], "replicas": [1.5]}}, "sweep.replicas: "),
     ({"sweep": {"inertial_numbers": [0.1, 0.2], "replicas": 2, "chain": True}},
      "sweep.replicas: must be 1 in a chained sweep"),
+    ({"sweep": {"inertial_numbers": [0.1, 0.2], "chain": True, "chains": 3}},
+     "sweep.chains: 3 chains for 2 state points: give at most 2"),
+    ({"sweep": {"inertial_numbers": [0.1, 0.2], "chains": 2}},
+     "sweep.chains: 2 without chain = true"),
+    ({"sweep": {"inertial_numbers": [0.1, 0.2], "chain": True, "chains": 0}}, "sweep.chains: "),
     ({"sweep": {"inertial_numbers": [0.1, 0.2], "window_strains": [1.0]}},
      "sweep.window_strains: 1 values for 2 state points"),
     ({"sweep": {"inertial_numbers": [0.1], "window_strains": [0.0]}}, "window_strains"),
@@ -120,6 +125,23 @@ def test_a_chained_sweep_runs_from_the_highest_point_down_and_names_its_starts()
     assert set(n for n, _ in longer.run_configs()).isdisjoint(names)
     assert SweepConfig.from_dict({**base, "sweep": {"inertial_numbers": [0.1]}}) \
         .chain_starts() == {}
+
+
+def test_chains_deal_the_points_in_turn_from_the_highest_down():
+    points = [0.01, 0.5, 0.1, 0.03, 0.2]
+
+    def names(chains):
+        s = SweepConfig.from_dict({"sweep": {"inertial_numbers": points, "chain": True,
+                                             "chains": chains}, "state": {}})
+        return s, dict(zip(points, (n for n, _ in s.run_configs()), strict=True))
+
+    two, n = names(2)
+    assert two.chain_starts() == {n[0.5]: None, n[0.1]: n[0.5], n[0.01]: n[0.1],
+                                  n[0.2]: None, n[0.03]: n[0.2]}
+    one, n1 = names(1)
+    # the same head computes the same job; below it a point's start differs, so its folder
+    assert n[0.5] == n1[0.5] and n[0.1] != n1[0.1]
+    assert list(one.chain_starts().values()).count(None) == 1
 
 
 @pytest.mark.parametrize("data, problem", [

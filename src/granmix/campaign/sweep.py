@@ -161,8 +161,8 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
     queue = JobQueue([p.name for p, _ in todo], starts, rows)
     cfg_of = {p.name: (p, c) for p, c in todo}
     n_slots = (workers or os.cpu_count() or 1) if executor is None else len(todo) or 1
-    if starts:
-        n_slots = 1  # a chain runs one job at a time
+    if starts:  # each chain runs one job at a time
+        n_slots = min(n_slots, sweep.sweep.chains)
     failures: dict[str, str] = {}
     interrupted: dict[str, int | None] = {}
     start = time.monotonic()

@@ -7,6 +7,7 @@ Example::
     # or: log_range = { start = 0.003, stop = 0.5, num = 8 }  (inertial numbers)
     label = "mono-5mm"                                   # names the mixture in tables/figures
     chain = true          # each point starts from its neighbour's steady state (no compaction)
+    chains = 2            # with chain: the points dealt into 2 chains that run side by side
     replicas = 2          # or one per point: independent realisations (seeds seed, seed+1, ...)
 
     [mixture] ... [cell] ... [state] pressure = 2000.0 ... (as a run config, without the drive)
@@ -56,6 +57,10 @@ class SweepSpec(BaseModel):
         "start each state point from the final (steady) state of its neighbour instead of a "
         "freshly compacted packing, from the highest inertial number (top speed) down; the "
         "first point runs as an independent one (docs/protocol.md#chained-sweeps)"))
+    chains: int = Field(1, ge=1, le=100, description=(
+        "with chain: the number of chains, run side by side on as many workers [-]: the "
+        "points, from the highest drive down, are dealt in turn to chains 1, 2, ..., chains, "
+        "each headed by an independent run (docs/protocol.md#chained-sweeps)"))
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -88,12 +93,16 @@ class SweepSpec(BaseModel):
             return "inertial_number", np.geomspace(r.start, r.stop, r.num).tolist()
         return "inertial_number", list(self.inertial_numbers)
 
-    def chain_order(self) -> list[int]:
-        """Indices of the points in chain order: the highest drive first, then down
-        (docs/protocol.md#chained-sweeps: the dilated state at the higher I compacts quickly
-        under the pressure servo at the next lower one)."""
+    def chain_groups(self) -> list[list[int]]:
+        """Indices of the points of each chain, in chain order: the highest drive first, then
+        down (docs/protocol.md#chained-sweeps: the dilated state at the higher I compacts
+        quickly under the pressure servo at the next lower one). The points in descending
+        order are dealt in turn to the ``chains`` chains, so every chain is headed by one of
+        the highest drives, where the start from compaction is cheapest, and the chains share
+        the expensive low drives."""
         _, values = self.drive()
-        return sorted(range(len(values)), key=lambda k: -values[k])
+        order = sorted(range(len(values)), key=lambda k: -values[k])
+        return [order[c::self.chains] for c in range(min(self.chains, len(order)))]
 
     def replica_counts(self, n_points: int) -> list[int]:
         """Realisations of each of the ``n_points`` state points, in their order."""
@@ -150,10 +159,18 @@ class SweepConfig(BaseModel):
                        "'numba'" if backend != "numba" else None)
             if problem:
                 raise ConfigFileError(Path(source), [f"{source}: sweep.chain: {problem}"])
+            if spec.chains > len(values):
+                raise ConfigFileError(Path(source), [
+                    f"{source}: sweep.chains: {spec.chains} chains for {len(values)} state "
+                    f"points: give at most {len(values)}"])
             if max(spec.replica_counts(len(values))) > 1:
                 raise ConfigFileError(Path(source), [
                     f"{source}: sweep.replicas: must be 1 in a chained sweep (a chain is one "
                     "realisation): set chain = false, or run one sweep per seed"])
+        elif spec.chains != 1:
+            raise ConfigFileError(Path(source), [
+                f"{source}: sweep.chains: {spec.chains} without chain = true: set chain = true, "
+                "or leave chains out (independent points all run side by side anyway)"])
         names = [name for name, _ in points]
         for k, name in enumerate(names):
             if name in names[:k]:
@@ -192,11 +209,12 @@ class SweepConfig(BaseModel):
         names = [f"{_point_tag(key, v)}_{_config_hash(c.resolved())}"
                  for v, c in zip(values, cfgs, strict=True)]
         if self.sweep.chain:  # a job's start is part of what it computes: in its name
-            previous = ""
-            for k in self.sweep.chain_order():
-                names[k] = (f"{_point_tag(key, values[k])}_"
-                            f"{_config_hash(cfgs[k].resolved(), previous)}")
-                previous = names[k]
+            for group in self.sweep.chain_groups():
+                previous = ""
+                for k in group:
+                    names[k] = (f"{_point_tag(key, values[k])}_"
+                                f"{_config_hash(cfgs[k].resolved(), previous)}")
+                    previous = names[k]
         return list(zip(names, cfgs, strict=True))
 
     def run_configs(self, source: str = "config") -> list[tuple[str, RunConfig]]:
@@ -223,13 +241,16 @@ class SweepConfig(BaseModel):
         return jobs
 
     def chain_starts(self) -> dict[str, str | None]:
-        """Job name -> the job it starts from (None: from compaction), in chain order; empty
-        for a sweep without ``chain``."""
+        """Job name -> the job it starts from (None: from compaction), chain by chain in chain
+        order; empty for a sweep without ``chain``."""
         if not self.sweep.chain:
             return {}
         jobs = self.run_configs()
-        order = [jobs[k][0] for k in self.sweep.chain_order()]
-        return {name: (order[i - 1] if i else None) for i, name in enumerate(order)}
+        starts = {}
+        for group in self.sweep.chain_groups():
+            order = [jobs[k][0] for k in group]
+            starts.update({name: (order[i - 1] if i else None) for i, name in enumerate(order)})
+        return starts
 
 
 def load_sweep_config(path: str | Path) -> SweepConfig:
