@@ -75,6 +75,9 @@ def test_killed_sweep_resumes_exactly_the_missing_and_corrupt_runs(tiny_sweep, t
     table = run_sweep(sweep, out, workers=1, quiet=True)
     assert len(table) == 3 and table["mu"].notna().all()
     assert all(s == "complete" for _, _, s in plan(sweep, out))
+    # what each run sampled (the 0.5 strain window, within one 0.1 snapshot interval) and cost
+    assert table["sampling_strain"].between(0.4, 0.5 + 1e-9).all(), table["sampling_strain"]
+    assert (table["wall_time"] > 0).all()
     # The run that was complete before was not rerun.
     assert (out / "runs" / kept / "snapshots.h5").stat().st_mtime_ns == mtime
     # A second resume has nothing to do and returns the same table.
