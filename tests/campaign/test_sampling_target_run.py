@@ -42,10 +42,13 @@ def test_a_run_samples_to_its_target_and_cg_reports_the_same_error(tmp_path):
     shortest = round(0.5 / 0.05)
     assert info["n_snapshots"] > shortest  # 10 snapshots give ~6 % here: it had to extend
     assert info["n_snapshots"] <= round(8.0 / 0.05)
-    # The run-time series is the per-snapshot bulk measure of cg: the same block average.
+    # The run-time series is the per-snapshot bulk measure of cg: the same block average,
+    # relative to the same mu (of the mean stress). Each snapshot's grid follows its own box
+    # height, cg's the mean one: 0.2 % apart here (relative to the mean of the snapshots' mu
+    # instead, 1.5 %).
     run_err = info["sampling_errors"]["mu_rel_stderr"]
     cg_err = summary["mu"]["stderr"] / abs(summary["mu"]["value"])
-    assert run_err == pytest.approx(cg_err, rel=0.05)
+    assert run_err == pytest.approx(cg_err, rel=0.01)
     if info["sampling_ended_by"] == "target":
         assert cg_err <= 0.03 and summary["mu"]["block_converged"]
 

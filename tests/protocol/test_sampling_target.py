@@ -30,6 +30,25 @@ def test_errors_of_white_noise_are_sigma_over_root_n():
     assert np.mean(phi) == pytest.approx(SIGMA_PHI / 16, rel=0.1)
 
 
+def test_the_mu_error_is_relative_to_the_friction_of_the_mean_stress():
+    """Snapshots whose pressure fluctuates by 30 % while their shear stress does not follow:
+    the mean of their mu = tau / P exceeds the friction of their mean stress (what the summary
+    reports as mu) by ~var(P) / P^2 ~ 9 %. With each snapshot's stress the relative error
+    divides by the latter; without it (snapshots that carry none), by the former."""
+    rng = np.random.default_rng(7)
+    p = 2000.0 * (1.0 + 0.3 * np.clip(rng.standard_normal(512), -2.5, 2.5))
+    tau = 1000.0 + 50.0 * rng.standard_normal(512)
+    stresses = [[[pk, tk, 0.0], [tk, pk, 0.0], [0.0, 0.0, pk]] for pk, tk in zip(p, tau,
+                                                                                strict=True)]
+    snaps = [{"mu": tk / pk, "phi": PHI, "stress": s}
+             for pk, tk, s in zip(p, tau, stresses, strict=True)]
+    with_stress = series_errors(snaps)[0]
+    without = series_errors([{k: v for k, v in m.items() if k != "stress"} for m in snaps])[0]
+    of_mean_stress, mean_of_mu = tau.mean() / p.mean(), np.mean(tau / p)
+    assert mean_of_mu / of_mean_stress > 1.05
+    assert with_stress / without == pytest.approx(mean_of_mu / of_mean_stress, rel=1e-9)
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_decision_stops_at_the_target_and_extends_below_it(seed):
     """Target 1 % on mu needs n >= 25 samples of this noise: 256 stop ("target"), 16 extend by

@@ -8,7 +8,7 @@ import pytest
 from granmix.core.frame import Box, Contacts, Frame, Particles
 from granmix.rheology import conventions as cv
 from granmix.rheology.convention_study import convention_rows, frame_series
-from granmix.rheology.measures import friction_2d, friction_3d
+from granmix.rheology.formulas import friction_2d, friction_3d
 
 D = 0.005
 

@@ -8,15 +8,12 @@ import xarray as xr
 
 from granmix.core.errors import InputError
 from granmix.core.frame import Box, Contacts, Frame, Particles
+from granmix.rheology.formulas import friction_2d, friction_3d, pressure, shear_stress_ratio
 from granmix.rheology.measures import (
     MEASURE_KEYS,
     coarse_grain_frames,
     coarse_grain_run,
-    friction_2d,
-    friction_3d,
     infer_mode,
-    pressure,
-    shear_stress_ratio,
     snapshot_bulk,
     velocity_profile_shape,
 )

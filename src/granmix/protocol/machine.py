@@ -280,7 +280,8 @@ class ProtocolRun:
         self.n_written += 1
         if self.spec.targeted:
             bulk = self.measure()
-            self.sample_measures.append({"mu": bulk["mu"], "phi": bulk["phi"]})
+            self.sample_measures.append({"mu": bulk["mu"], "phi": bulk["phi"],
+                                         "stress": bulk.get("stress")})
 
     def _window_full(self) -> bool:
         """At the end of the window: stop (``sampling_ended_by``) or extend ``n_snap``."""

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from granmix.rheology.formulas import friction_2d
 from granmix.rheology.statistics import block_average
 
 #: An extension adds at least this fraction of the snapshots taken so far.
@@ -51,12 +52,21 @@ class SamplingDecision:
 
 
 def series_errors(measures: list[dict]) -> tuple[float, float, bool]:
-    """(stderr(mu) / |mean mu|, stderr(phi), converged) of per-snapshot measures."""
+    """(stderr(mu) / |mu|, stderr(phi), converged) of per-snapshot measures.
+
+    mu is the series' value as the summary reports it, the friction of the mean stress, when
+    every snapshot carries its bulk ``stress``; else the mean of the snapshots' mu (its
+    mean differs from the mean stress's by the covariance of shear stress and pressure: at
+    I = 0.5 by ~1 %, enough to put a relative error just under a 2 % target in one and just
+    over it in the other)."""
     if len(measures) < 2:
         return math.nan, math.nan, False
     mu = block_average(np.array([m["mu"] for m in measures]))
     phi = block_average(np.array([m["phi"] for m in measures]))
-    mu_rel = mu.stderr / abs(mu.mean) if mu.mean != 0 else math.inf
+    stresses = [m.get("stress") for m in measures]
+    value = (float(friction_2d(np.mean(np.array(stresses, float), axis=0)))
+             if all(s is not None for s in stresses) else mu.mean)
+    mu_rel = mu.stderr / abs(value) if value != 0 else math.inf
     return float(mu_rel), float(phi.stderr), bool(mu.converged and phi.converged)
 
 

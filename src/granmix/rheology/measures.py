@@ -38,6 +38,15 @@ from granmix.cg.pipeline import (
     write_netcdf,
 )
 from granmix.core.errors import InputError
+from granmix.rheology.formulas import (
+    dimensionless_temperature,
+    friction_2d,
+    friction_3d,
+    granular_temperature,
+    inertial_number,
+    pressure,
+    shear_stress_ratio,
+)
 from granmix.rheology.statistics import block_average, block_average_columns
 
 MEASURE_KEYS = ("mu", "mu_3d", "tau_over_P", "P", "phi", "I", "Theta", "T", "gammadot")
@@ -59,48 +68,7 @@ SNAPSHOT_FILE = "snapshots.h5"
 GRAVITY_TOLERANCE = 1e-12  # |g| [m/s^2] below which a run has no gravity
 
 
-# ---------------------------------------------------------------------------- formulas
-def _sym_xy(sigma: np.ndarray) -> np.ndarray:
-    return 0.5 * (sigma[..., 0, 1] + sigma[..., 1, 0])
-
-
-def pressure(sigma) -> np.ndarray:
-    """P = tr(sigma) / 3 [Pa] of stress tensors (..., 3, 3) [Pa]."""
-    return np.trace(np.asarray(sigma), axis1=-2, axis2=-1) / 3.0
-
-
-def _ratio(num, den):
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
-
-
-def friction_2d(sigma) -> np.ndarray:
-    """mu = sqrt(((sxx - syy)/2)^2 + sxy^2) / P (docs/measures.md#friction, the paper's mu)."""
-    s = np.asarray(sigma)
-    dev = np.sqrt((0.5 * (s[..., 0, 0] - s[..., 1, 1])) ** 2 + _sym_xy(s) ** 2)
-    return _ratio(dev, pressure(s))
-
-
-def friction_3d(sigma) -> np.ndarray:
-    """mu_3d = sqrt(s_ij s_ij / 2) / P with s the deviator of the symmetric part of sigma."""
-    s = np.asarray(sigma)
-    sym = 0.5 * (s + np.swapaxes(s, -1, -2))
-    p = pressure(s)
-    dev = sym - p[..., None, None] * np.eye(3)
-    return _ratio(np.sqrt(0.5 * np.sum(dev * dev, axis=(-2, -1))), p)
-
-
-def shear_stress_ratio(sigma) -> np.ndarray:
-    """tau / P = |sxy| / P (symmetric part)."""
-    s = np.asarray(sigma)
-    return _ratio(np.abs(_sym_xy(s)), pressure(s))
-
-
-def granular_temperature(kinetic_stress, rho) -> np.ndarray:
-    """T = tr(sigma^k) / (3 rho) [m^2/s^2]."""
-    return _ratio(np.trace(np.asarray(kinetic_stress), axis1=-2, axis2=-1) / 3.0, np.asarray(rho))
-
-
+# ---------------------------------------------------------------------------- profiles
 def shear_rate_fit(y, vx) -> float:
     """Slope [1/s] of the least-squares line through (y [m], V_x [m/s]) (simple shear bulk)."""
     y, vx = np.asarray(y, float), np.asarray(vx, float)
@@ -134,18 +102,6 @@ def velocity_profile_shape(y, vx) -> dict:
 def shear_rate_local(y, vx) -> np.ndarray:
     """dV_x/dy [1/s] per bin by centred differences (one-sided at the ends)."""
     return np.gradient(np.asarray(vx, float), np.asarray(y, float), axis=-1)
-
-
-def inertial_number(gammadot, d43: float, p, rho_s: float) -> np.ndarray:
-    """I = |gammadot| D43 / sqrt(P / rho_s) (rho_s: volume-weighted intrinsic density)."""
-    p = np.asarray(p, float)
-    with np.errstate(invalid="ignore"):
-        return _ratio(np.abs(gammadot) * d43, np.sqrt(np.where(p > 0, p, np.nan) / rho_s))
-
-
-def dimensionless_temperature(t, p, rho_s: float) -> np.ndarray:
-    """Theta = rho_s T / P."""
-    return _ratio(rho_s * np.asarray(t, float), np.asarray(p, float))
 
 
 def measures(rho, phi, vx_gradient, kinetic_stress, stress, d43: float, rho_s: float) -> dict:
@@ -227,11 +183,13 @@ def _frame_series(cg) -> tuple[dict, np.ndarray]:
 
 def _bulk_series(y, mask, series: dict, vx_t, d43: float, rho_s: float) -> dict:
     """Every measure of the bulk, frame by frame: each frame's fields averaged over the
-    analysed bins, its shear rate from a line through them (the series block-averaged)."""
+    analysed bins, its shear rate from a line through them (the series block-averaged);
+    and each frame's bulk stress (n_frames, 3, 3) [Pa]."""
     fields_t = _bulk_fields(series["rho"], series["phi"], series["momentum"],
                             series["kinetic_stress"], series["contact_stress"], mask)
     rate_t = np.array([shear_rate_fit(y[mask], v[mask]) for v in vx_t])
-    return measures(fields_t[0], fields_t[1], rate_t, fields_t[3], fields_t[4], d43, rho_s)
+    return measures(fields_t[0], fields_t[1], rate_t, fields_t[3], fields_t[4], d43, rho_s), \
+        fields_t[4]
 
 
 def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.Dataset, dict]:
@@ -266,7 +224,7 @@ def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.
                           cg.contact_stress, mask)
     bulk = measures(fields[0], fields[1], shear_rate_fit(y[mask], vx[mask]), fields[3],
                     fields[4], d43, rho_s)
-    bulk_t = _bulk_series(y, mask, series, vx_t, d43, rho_s)
+    bulk_t, _ = _bulk_series(y, mask, series, vx_t, d43, rho_s)
     summary = {"mode": mode, "n_frames": cg.n_frames, "D43": d43, "rho_s": rho_s,
                "cutoff": cg.cutoff, "kernel": cg.kernel, "kernel_std_per_axis": cg.kernel_std,
                "wall_exclusion": wall_exclusion,
@@ -395,13 +353,16 @@ def snapshot_bulk(frame, attrs: dict) -> dict:
     """Every bulk measure of one frame, as :func:`coarse_grain_frames` measures that frame in
     its per-snapshot series (same grid, kernel and analysed region, from ``attrs``), without
     the profiles, the phase shares or a Dataset: what sampling to a target error watches
-    after each snapshot (docs/protocol.md#sampling-to-a-target-error). {measure: value}."""
+    after each snapshot (docs/protocol.md#sampling-to-a-target-error). {measure: value}, and
+    ``stress``: the frame's bulk stress tensor [Pa] as nested lists (3 x 3), from which a
+    series' mu is formed as the summary forms it, of the mean stress."""
     cutoff, n_bins, exclusion, mode = _analysis_settings(attrs, None, None, None, None)
     d43, rho_s = float(attrs["D43"]), float(attrs["rho_s"])
     cg = profile_frames([frame], cutoff=cutoff * d43, n_bins=n_bins, phases=False)
     y, mask, _, _ = _analysed_region(cg, mode, exclusion * d43)
     series, vx_t = _frame_series(cg)
-    return {k: float(v[0]) for k, v in _bulk_series(y, mask, series, vx_t, d43, rho_s).items()}
+    bulk, stress = _bulk_series(y, mask, series, vx_t, d43, rho_s)
+    return {**{k: float(v[0]) for k, v in bulk.items()}, "stress": stress[0].tolist()}
 
 
 def coarse_grain_run(run_dir, *, cutoff: float | None = None, n_bins: int | None = None,
