@@ -54,11 +54,11 @@ class SamplingDecision:
 def series_errors(measures: list[dict]) -> tuple[float, float, bool]:
     """(stderr(mu) / |mu|, stderr(phi), converged) of per-snapshot measures.
 
-    mu is the series' value as the summary reports it, the friction of the mean stress, when
-    every snapshot carries its bulk ``stress``; else the mean of the snapshots' mu (its
-    mean differs from the mean stress's by the covariance of shear stress and pressure: at
-    I = 0.5 by ~1 %, enough to put a relative error just under a 2 % target in one and just
-    over it in the other)."""
+    The relative error divides by mu as the summary reports it, the friction of the mean bulk
+    stress, when every snapshot carries its ``stress`` [Pa]; else by the mean of the snapshots'
+    mu, which differs from it by about the covariance of shear stress and pressure (~1 % at
+    I = 0.5: enough to put an error just under a 2 % target by one and just over by the
+    other)."""
     if len(measures) < 2:
         return math.nan, math.nan, False
     mu = block_average(np.array([m["mu"] for m in measures]))
