@@ -15,9 +15,9 @@ both tests. About an hour on two cores:
    failure the day the wall cell reproduces the box, and its reason is then to be removed.
 2. What does hold: the wall points without a structure flag (amorphous bulk, q6_bar <= 0.23,
    and a straight profile, R^2 >= 0.98) lie on the box's own scaling, ln(mu Theta^1/6 / phi^2)
-   against its fitted eq. 35 cubic (committed runs: |z| <= 1.1 at seven such points in three
+   against its fitted eq. 35 cubic (committed runs: |z| <= 1.1 at nine such points in four
    cells, three of them in this sweep). A localised run's bulk averages are not one state (the
-   40 D43 bed's lie +4.3 and +2.0 off), so they are not asked to. Judged by the chi2 of those
+   40 D43 bed's lie +2.0 to +5.0 off), so they are not asked to. Judged by the chi2 of those
    points, p >= 0.01, so that a realisation fails it by chance once in a hundred.
 """
 
