@@ -19,7 +19,7 @@ import tomli_w
 pytest.importorskip("dask.distributed")
 
 from granmix.campaign.dask_executor import dask_client, dask_executor  # noqa: E402
-from granmix.campaign.jobs import MEASURES, job_status  # noqa: E402
+from granmix.campaign.jobs import MEASURES, TIMING_COLUMNS, job_status  # noqa: E402
 from granmix.campaign.sweep import run_sweep  # noqa: E402
 from granmix.config.sweep import load_sweep_config  # noqa: E402
 from granmix.core.errors import InputError  # noqa: E402
@@ -27,7 +27,7 @@ from granmix.core.errors import InputError  # noqa: E402
 from .test_sweep_resume import TINY  # noqa: E402
 
 # Wall-clock measurements: the only columns allowed to differ between two runs.
-TIMING = ["particle_steps_per_second"]
+TIMING = list(TIMING_COLUMNS)  # wall-clock: the only columns allowed to differ
 
 
 def _sweep(tmp_path, doc):

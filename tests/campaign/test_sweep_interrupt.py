@@ -18,6 +18,7 @@ import psutil
 import pytest
 import tomli_w
 
+from granmix.campaign.jobs import TIMING_COLUMNS
 from granmix.campaign.run.checkpoint import checkpoint_paths
 from granmix.campaign.sweep import run_sweep
 from granmix.config.sweep import load_sweep_config
@@ -36,7 +37,7 @@ SWEEP = {
     # running when the test has seen its next checkpoint and sends the next signal.
     "checkpoint": {"every_steps": 2000},
 }
-TIMING = ["particle_steps_per_second"]  # wall-clock: the only column allowed to differ
+TIMING = list(TIMING_COLUMNS)  # wall-clock: the only columns allowed to differ
 CLI = [sys.executable, "-c", "import sys; from granmix.cli.app import main; "
        "sys.exit(main(sys.argv[1:]))"]
 

@@ -58,6 +58,11 @@ def job_status(job_dir: Path, config: dict | None = None, chained: bool = False)
     return "complete"
 
 
+#: Results-table columns read from the wall clock: the only ones in which two runs of the same
+#: job (another machine load, pool or resume) may differ.
+TIMING_COLUMNS = ("particle_steps_per_second", "wall_time")
+
+
 def results_row(job_dir: Path) -> dict:
     """One row of the results table from a complete job folder."""
     run = read_json_object(job_dir / "run.json") or {}
