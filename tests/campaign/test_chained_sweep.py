@@ -46,8 +46,8 @@ def sweep(points, chain, chains=1, **change):
                                                    "label": "chain" if chain else "indep"}})
 
 
-def run(s, out, threads=1):
-    with ThreadPoolExecutor(threads) as pool:
+def run(s, out):
+    with ThreadPoolExecutor(1) as pool:
         return run_sweep(s, out, executor=pool, quiet=True)
 
 
