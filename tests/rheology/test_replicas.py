@@ -53,6 +53,7 @@ def _runs(table: pd.DataFrame) -> pd.DataFrame:
     table["target_inertial_number"] = table["I"]
     table["job"] = [f"I{i:.4g}_{k}" for k, i in enumerate(table["I"])]
     table["steady"] = True
+    table["wall_time"] = 100.0 + np.arange(len(table))
     return table
 
 
@@ -69,6 +70,8 @@ def test_combine_replicas_makes_one_row_per_state_point_and_keeps_single_points(
     assert points["mu"].iloc[:3].to_numpy() == pytest.approx(runs["mu"].iloc[:3] * 1.01)
     assert points["job"].iloc[0] == f"{runs['job'].iloc[0]}+{runs['job'].iloc[0]}_s2"
     assert not points["steady"].iloc[0] and points["steady"].iloc[1]
+    # what a combined point cost is what its realisations cost together
+    assert points["wall_time"].iloc[0] == pytest.approx(2 * runs["wall_time"].iloc[0])
     single = points.iloc[3:].drop(columns="replicas").reset_index(drop=True)
     pd.testing.assert_frame_equal(single, runs.iloc[3:].reset_index(drop=True))
     # The same target in another sweep is another state point.

@@ -32,6 +32,8 @@ from granmix.rheology.quality import reported_unsteady
 COMBINED = ("mu", "mu_3d", "tau_over_P", "P", "phi", "I", "Theta", "T", "gammadot")
 #: Columns averaged without an error (run diagnostics that have one value per run).
 AVERAGED = ("pressure_error", "steady_time", "particle_steps_per_second")
+#: Columns summed: what the point sampled [strain] and cost [s] over all its realisations.
+SUMMED = ("sampling_strain", "wall_time")
 
 
 def combine(values, stderrs) -> tuple[float, float]:
@@ -76,7 +78,8 @@ def combine_replicas(table: pd.DataFrame) -> pd.DataFrame:
     Other columns are the first realisation's, but ``job`` (the jobs joined by ``+``),
     ``seed`` (the seeds joined by ``+``), ``steady`` (false when a realisation reports it
     was not steady, :func:`granmix.rheology.quality.reported_unsteady`), ``warnings`` (each distinct
-    one once) and the run diagnostics in ``AVERAGED`` (their mean). A new column ``replicas``
+    one once), the run diagnostics in ``AVERAGED`` (their mean) and the cost columns in
+    ``SUMMED`` (their sum). A new column ``replicas``
     counts the realisations. A table without repeated points comes back unchanged but for
     that column."""
     if "sweep" not in table.columns or len(table) == 0:
@@ -100,6 +103,10 @@ def combine_replicas(table: pd.DataFrame) -> pd.DataFrame:
             for name in AVERAGED:
                 if name in part.columns:
                     merged[name] = float(pd.to_numeric(part[name], errors="coerce").mean())
+            for name in SUMMED:  # NaN, not 0, when no realisation recorded it
+                if name in part.columns:
+                    merged[name] = float(pd.to_numeric(part[name], errors="coerce")
+                                         .sum(min_count=1))
             for name in ("job", "seed"):
                 if name in part.columns:
                     merged[name] = "+".join(str(v) for v in part[name])
