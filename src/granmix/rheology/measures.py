@@ -185,11 +185,11 @@ def _bulk_series(y, mask, series: dict, vx_t, d43: float, rho_s: float) -> dict:
     """Every measure of the bulk, frame by frame: each frame's fields averaged over the
     analysed bins, its shear rate from a line through them (the series block-averaged);
     and each frame's bulk stress (n_frames, 3, 3) [Pa]."""
-    fields_t = _bulk_fields(series["rho"], series["phi"], series["momentum"],
-                            series["kinetic_stress"], series["contact_stress"], mask)
+    rho_t, phi_t, _, kinetic_t, stress_t = _bulk_fields(
+        series["rho"], series["phi"], series["momentum"], series["kinetic_stress"],
+        series["contact_stress"], mask)
     rate_t = np.array([shear_rate_fit(y[mask], v[mask]) for v in vx_t])
-    return measures(fields_t[0], fields_t[1], rate_t, fields_t[3], fields_t[4], d43, rho_s), \
-        fields_t[4]
+    return measures(rho_t, phi_t, rate_t, kinetic_t, stress_t, d43, rho_s), stress_t
 
 
 def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.Dataset, dict]:
