@@ -23,13 +23,16 @@ old: what a user does today: independent runs from fresh packings, every point w
   not pay it).
 new: one chained sweep (``[sweep] chain = true``, docs/protocol.md#chained-sweeps) that
   samples to the targets (``target_mu_stderr`` / ``target_phi_stderr``, at least ``--window``,
-  at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers.
+  at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers
+  (``--chains`` K: K chains instead).
 
 Both run as ``granmix sweep`` does, on a local pool of ``--workers`` = W processes (default 1;
 the old curve's independent points and the new curve's W chains share the W workers alike; the
 speed-up is stated for the given W). A small chained sweep with
 targets runs first, untimed, so that neither side pays the kernels' compilation. Each point's
-errors, sampling strain, run wall time and start are printed, then the totals, and last
+errors, sampling strain (and the part the run set aside as transient), run wall time and start
+are printed, then the totals, the z of each new point against the old passing curve's (mu and
+phi: the protocols measure the same state points, so |z| > 2 flags a bias), and last
 ``time-to-curve speedup new/old: X`` (old wall / new wall). Results go to
 ``benchmarks/results/time_to_curve-<date>[-quick][-bidisperse].{json,txt}``.
 """
@@ -91,6 +94,8 @@ def timed_sweep(sweep: SweepConfig, out: Path, workers: int) -> tuple[float, lis
             "converged": bool(summary["mu"].get("block_converged")
                               and summary["phi"].get("block_converged")),
             "steady": bool(run["steady"]), "sampling_strain": run["sampling_strain"],
+            "transient_strain": (run.get("transient_snapshots", 0) * run["sampling_strain"]
+                                 / max(run["n_snapshots"] - 1, 1)),
             "ended_by": run.get("sampling_ended_by"), "started_from": run["started_from"],
             "run_wall": run["wall_time"], "n_particles": run["n_particles"]})
     return wall, sorted(points, key=lambda p: -p["I"])
@@ -106,8 +111,23 @@ def describe(p: dict, args) -> str:
     return (f"  I={p['I']:<8.4g} mu={p['mu']:.4f} +- {100 * p['mu_rel_stderr']:5.2f}%  "
             f"phi={p['phi']:.4f} +- {p['phi_stderr']:.4f}  "
             f"{'meets' if meets(p, args) else 'MISSES'} targets  "
-            f"window={p['sampling_strain']:6.2f} ({p['ended_by']})  steady={p['steady']}  "
+            f"window={p['sampling_strain']:6.2f} ({p['ended_by']}; "
+            f"{p.get('transient_strain', 0.0):.2f} set aside)  steady={p['steady']}  "
             f"run={p['run_wall']:7.1f} s  from {start}")
+
+
+def agreement(new: list[dict], old: list[dict]) -> list[dict]:
+    """Per point, z = (new - old) / sqrt(err_new^2 + err_old^2) of mu and of phi: the two
+    protocols measure the same state points, so |z| beyond ~2 at a point is a bias of one of
+    them (a transient sampled as steady), not noise."""
+    out = []
+    for a, b in zip(new, old, strict=True):
+        z = {}
+        for key, err in (("mu", lambda p: p["mu_rel_stderr"] * abs(p["mu"])),
+                         ("phi", lambda p: p["phi_stderr"])):
+            z[key] = (a[key] - b[key]) / math.hypot(err(a), err(b))
+        out.append({"I": a["I"], "z_mu": z["mu"], "z_phi": z["phi"]})
+    return out
 
 
 def warm_up(base: dict, tmp: Path, workers: int) -> None:
@@ -136,6 +156,7 @@ def main(argv=None) -> float:
     ap.add_argument("--max-window", type=float,
                     help="longest window [strain] (32; quick 8)")
     ap.add_argument("--workers", type=int, default=1, help="pool size of both sweeps")
+    ap.add_argument("--chains", type=int, help="chains of the new curve (default --workers)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
     # The quick case's looser targets: see the module docstring.
@@ -150,7 +171,8 @@ def main(argv=None) -> float:
     machine = machine_info()
     case = f"{'bidisperse 2-5 mm' if args.bidisperse else 'monodisperse 5 mm'}, box {box:g} D43"
     print(f"# time to curve: {case}, I = {', '.join(f'{p:.3g}' for p in points)}; targets "
-          f"mu {100 * args.target_mu:g} %, phi {args.target_phi:g}; workers {args.workers}")
+          f"mu {100 * args.target_mu:g} %, phi {args.target_phi:g}; workers {args.workers}, "
+          f"new chains {args.chains or args.workers}")
     print(f"# machine: {machine['cpu']}, {machine['cores']} cores, loadavg {machine['loadavg']}",
           flush=True)
     t_start = time.monotonic()
@@ -160,7 +182,8 @@ def main(argv=None) -> float:
         new_sampling = {"window_strain": args.window, "target_mu_stderr": args.target_mu,
                         "target_phi_stderr": args.target_phi,
                         "max_window_strain": args.max_window}
-        new_wall, new = timed_sweep(sweep_of(base, points, new_sampling, args.workers),
+        new_wall, new = timed_sweep(sweep_of(base, points, new_sampling,
+                                             args.chains or args.workers),
                                     tmp / "new", args.workers)
         print(f"new (chained, sampling to target): {new_wall:.1f} s")
         for p in new:
@@ -180,6 +203,10 @@ def main(argv=None) -> float:
             window *= 2
     old_wall = tries[-1]["wall"]
     speedup = old_wall / new_wall
+    agree = agreement(new, tries[-1]["points"])
+    print("new against old, z = difference / combined error:")
+    for a in agree:
+        print(f"  I={a['I']:<8.4g} mu z={a['z_mu']:+5.2f}  phi z={a['z_phi']:+5.2f}")
     total = time.monotonic() - t_start
     machine["loadavg_end"] = machine_info()["loadavg"]
     lines = [f"old: window {tries[-1]['window']:g} strain, {old_wall:.1f} s"
@@ -191,12 +218,12 @@ def main(argv=None) -> float:
              f"benchmark wall time (warm-up and window search included): {total:.0f} s; "
              f"loadavg at the end {machine['loadavg_end']}"]
     print("\n".join(lines))
-    _save(args, case, points, machine, new_wall, new, tries, speedup, total)
+    _save(args, case, points, machine, new_wall, new, tries, speedup, total, agree)
     print(f"time-to-curve speedup new/old: {speedup:.2f}")
     return speedup
 
 
-def _save(args, case, points, machine, new_wall, new, tries, speedup, total) -> None:
+def _save(args, case, points, machine, new_wall, new, tries, speedup, total, agree) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(UTC)
     name = (f"time_to_curve-{stamp:%Y%m%d-%H%M}{'-quick' if args.quick else ''}"
@@ -205,8 +232,9 @@ def _save(args, case, points, machine, new_wall, new, tries, speedup, total) -> 
            "command": " ".join(["benchmarks/time_to_curve.py", *sys.argv[1:]]),
            "case": case, "points": points, "machine": machine,
            "targets": {"mu_rel_stderr": args.target_mu, "phi_stderr": args.target_phi},
-           "workers": args.workers, "new": {"wall": new_wall, "points": new},
-           "old": tries, "speedup": speedup, "wall_total": total}
+           "workers": args.workers, "chains": args.chains or args.workers,
+           "new": {"wall": new_wall, "points": new},
+           "old": tries, "agreement": agree, "speedup": speedup, "wall_total": total}
     (args.out / f"{name}.json").write_text(json.dumps(doc, indent=1, default=_plain) + "\n")
     text = [f"# {doc['benchmark']} {doc['date']}: {doc['command']}", f"# {case}",
             f"# machine: {machine}", f"new: {new_wall:.1f} s"]
@@ -214,6 +242,8 @@ def _save(args, case, points, machine, new_wall, new, tries, speedup, total) -> 
     for t in tries:
         text.append(f"old window {t['window']:g}: {t['wall']:.1f} s")
         text += [describe(p, args) for p in t["points"]]
+    text += [f"new against old at I={a['I']:.4g}: mu z={a['z_mu']:+.2f}, phi z={a['z_phi']:+.2f}"
+             for a in agree]
     text += [f"benchmark wall time: {total:.0f} s",
              f"time-to-curve speedup new/old: {speedup:.2f}"]
     (args.out / f"{name}.txt").write_text("\n".join(text) + "\n")

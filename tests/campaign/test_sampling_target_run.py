@@ -49,6 +49,11 @@ def test_a_run_samples_to_its_target_and_cg_reports_the_same_error(tmp_path):
     run_err = info["sampling_errors"]["mu_rel_stderr"]
     cg_err = summary["mu"]["stderr"] / abs(summary["mu"]["value"])
     assert run_err == pytest.approx(cg_err, rel=0.01)
+    # cg analyses the snapshots after those the run set aside as transient, and says so.
+    transient = info["transient_snapshots"]
+    assert transient == info["sampling_errors"]["transient_snapshots"]
+    assert summary["transient_snapshots"] == transient
+    assert summary["n_frames"] == info["n_snapshots"] - transient
     if info["sampling_ended_by"] == "target":
         assert cg_err <= 0.03 and summary["mu"]["block_converged"]
 

@@ -8,7 +8,12 @@ import pytest
 
 from granmix.core.errors import InputError
 from granmix.protocol import ProtocolRun
-from granmix.protocol.target import MIN_EXTENSION, sampling_decision, series_errors
+from granmix.protocol.target import (
+    MIN_EXTENSION,
+    sampling_decision,
+    series_errors,
+    transient_snapshots,
+)
 
 from .test_machine import ScriptedDriver, _spec
 
@@ -72,8 +77,38 @@ def test_an_unconverged_error_is_never_taken_as_met():
     assert not d.converged and d.ended_by is None and d.extra > 0
 
 
-def _targeted_run(target_mu, cap, seed=3):
-    noise = iter(_noise(100_000, seed))
+def _drifting(n, seed, excess=0.011, decay=60.0):
+    """The noise above with phi starting ``excess`` too dense and relaxing over ``decay``
+    snapshots: a chained run that stepped down in I and compacted past its steady density
+    (measured: 0.599 -> 0.588 over ~9 strain, 180 snapshots at 0.05 strain)."""
+    return [{**m, "phi": m["phi"] + excess * math.exp(-i / decay)}
+            for i, m in enumerate(_noise(n, seed))]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_drifting_start_is_set_aside_before_the_errors(seed):
+    """400 snapshots whose first ~150 still relax (measured: 105-155 set aside): untruncated,
+    phi's mean sits ~8 standard errors above the steady value; the decision sets the start
+    aside, takes its errors from the rest, and the rest's mean is the steady value within 3 of
+    its errors."""
+    series = _drifting(400, seed)
+    d = sampling_decision(series, 400, 1000, 0.01, 0.001)
+    assert 60 <= d.transient <= 200 and d.transient == transient_snapshots(series)
+    assert (d.mu_rel_stderr, d.phi_stderr) == series_errors(series[d.transient:])[:2]
+    phi = np.array([m["phi"] for m in series])
+    stderr = SIGMA_PHI / math.sqrt(400)
+    assert phi.mean() - PHI > 5 * stderr
+    assert abs(phi[d.transient:].mean() - PHI) < 3 * d.phi_stderr
+
+
+def test_a_stationary_series_keeps_its_start():
+    """White noise of 256 samples: at most a few batches set aside (measured 0, 0, 0, 0, 15
+    over the five seeds of the tests above)."""
+    assert max(transient_snapshots(_noise(256, s)) for s in range(5)) <= 25
+
+
+def _targeted_run(target_mu, cap, seed=3, series=None):
+    noise = iter(series or _noise(100_000, seed))
     spec = _spec(target_mu_stderr=target_mu, max_window_strain=cap)
     driver = ScriptedDriver()
     run = ProtocolRun(spec, driver, measure=lambda: next(noise))
@@ -91,6 +126,17 @@ def test_protocol_samples_until_the_target_then_stops():
     assert 60 <= result.n_snapshots <= 400
     assert result.sampling_errors["mu_rel_stderr"] <= 0.005
     assert result.to_json()["sampling_ended_by"] == "target"
+
+
+def test_protocol_reports_the_transient_it_set_aside():
+    """A drifting series through the protocol: the snapshots set aside are in the result and
+    in run.json's keys (coarse graining then leaves them out)."""
+    result, _, run = _targeted_run(0.005, cap=100.0, series=_drifting(100_000, 3))
+    transient = transient_snapshots(run.sample_measures)
+    assert transient > 0
+    assert result.transient_snapshots == transient
+    assert result.to_json()["transient_snapshots"] == transient
+    assert result.sampling_errors["transient_snapshots"] == transient
 
 
 def test_protocol_stops_at_the_strain_cap_and_says_so():

@@ -70,7 +70,8 @@ def results_row(job_dir: Path) -> dict:
     row = {"job": job_dir.name}
     for key in ("label", "top_speed", "target_inertial_number", "pressure", "pressure_error",
                 "steady", "steady_time", "particle_steps_per_second", "n_particles",
-                "sampling_ended_by", "sampling_strain", "started_from", "seed", "wall_time"):
+                "sampling_ended_by", "sampling_strain", "transient_snapshots", "started_from",
+                "seed", "wall_time"):
         row[key] = run.get(key)
     for k in MEASURES:
         entry = summary.get(k, {})

@@ -291,7 +291,7 @@ class ProtocolRun:
         d = sampling_decision(self.sample_measures, self.n_snap, self.max_snap,
                               self.spec.target_mu_stderr, self.spec.target_phi_stderr)
         self.sampling_errors = {"mu_rel_stderr": d.mu_rel_stderr, "phi_stderr": d.phi_stderr,
-                                "converged": d.converged}
+                                "converged": d.converged, "transient_snapshots": d.transient}
         if d.extra == 0:
             self.sampling_ended_by = d.ended_by
             return True
@@ -319,4 +319,5 @@ class ProtocolRun:
             pressure=self.P, sampling_steps=self.sampling_steps,
             sampling_wall=self.sampling_wall, sampling_ended_by=self.sampling_ended_by,
             sampling_errors=self.sampling_errors,
+            transient_snapshots=(self.sampling_errors or {}).get("transient_snapshots", 0),
             inertial_matching=self.matching if self.spec.match_inertial_number else None)

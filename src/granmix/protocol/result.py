@@ -35,7 +35,10 @@ class ProtocolResult:
     sampling_ended_by : ``"window"`` (the fixed window), ``"target"`` (target errors met) or
         ``"cap"`` (the strain cap reached first: the targets were not met)
     sampling_errors : with targets, the run-time errors when sampling stopped
-        (``mu_rel_stderr``, ``phi_stderr``, ``converged``); None without
+        (``mu_rel_stderr``, ``phi_stderr``, ``converged``, ``transient_snapshots``); None without
+    transient_snapshots : leading snapshots of the window that sampling to a target set aside as
+        transient (docs/protocol.md#sampling-to-a-target-error); coarse graining leaves them
+        out. 0 for a fixed window
     inertial_matching : with ``match_inertial_number``, one {"strain", "V" [m/s], "steady",
         "I_bulk"} per window tried (the last one's V was sampled); None without
     """
@@ -55,6 +58,7 @@ class ProtocolResult:
     sampling_wall: float
     sampling_ended_by: str | None = None
     sampling_errors: dict | None = None
+    transient_snapshots: int = 0
     inertial_matching: list[dict] | None = None
 
     @property
@@ -74,7 +78,8 @@ class ProtocolResult:
                "pressure_error": abs(normal - self.pressure) / self.pressure,
                "chunk_stresses": self.chunk_stresses,
                "mean_contact_number": self.mean_contact_number,
-               "sampling_ended_by": self.sampling_ended_by}
+               "sampling_ended_by": self.sampling_ended_by,
+               "transient_snapshots": self.transient_snapshots}
         if self.sampling_errors is not None:
             out["sampling_errors"] = self.sampling_errors
         if self.inertial_matching is not None:

@@ -14,6 +14,12 @@ window is full asks :func:`sampling_decision` whether the block-averaged standar
 
 mu's target is relative (stderr / |mean|), phi's absolute. A series whose block averaging did
 not converge has no trustworthy error yet: it counts as above target.
+
+Before the errors are taken, the leading snapshots that still belong to the transient are set
+aside (:func:`granmix.rheology.steady_state.mser_truncation` on mu and on phi, the larger of
+the two): the steady-state test's one-strain window does not see a slow drift, such as the
+dilation of a chained run that stepped down in I and compacted past its steady density. Errors
+(and the summary, which leaves the same snapshots out) come from what follows.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import numpy as np
 
 from granmix.rheology.formulas import friction_2d
 from granmix.rheology.statistics import block_average
+from granmix.rheology.steady_state import mser_truncation
 
 #: An extension adds at least this fraction of the snapshots taken so far.
 MIN_EXTENSION = 0.25
@@ -42,6 +49,7 @@ class SamplingDecision:
     ended_by : ``"target"``, ``"cap"``, or None while extending
     mu_rel_stderr, phi_stderr : the errors now (NaN: not enough samples)
     converged : both block averages converged
+    transient : leading snapshots set aside as transient (:func:`transient_snapshots`)
     """
 
     extra: int
@@ -49,6 +57,13 @@ class SamplingDecision:
     mu_rel_stderr: float
     phi_stderr: float
     converged: bool
+    transient: int = 0
+
+
+def transient_snapshots(measures: list[dict]) -> int:
+    """Leading snapshots of ``measures`` that belong to the transient: the larger MSER
+    truncation of the mu and the phi series."""
+    return max(mser_truncation(np.array([m[key] for m in measures])) for key in ("mu", "phi"))
 
 
 def series_errors(measures: list[dict]) -> tuple[float, float, bool]:
@@ -75,9 +90,12 @@ def sampling_decision(measures: list[dict], n_snap: int, max_snap: int,
     """Stop or extend a full sampling window of ``n_snap`` snapshots (module docstring).
 
     ``measures``: one {"mu", "phi"} per snapshot so far; ``max_snap``: the snapshots of the
-    strain cap; ``target_mu`` relative, ``target_phi`` absolute (None: no target on it).
+    strain cap; ``target_mu`` relative, ``target_phi`` absolute (None: no target on it). The
+    errors are those of the snapshots after the transient ones; the extension asks for what
+    the kept ones need.
     """
-    mu_rel, phi_err, converged = series_errors(measures)
+    transient = transient_snapshots(measures)
+    mu_rel, phi_err, converged = series_errors(measures[transient:])
     ratios = []
     if target_mu is not None:
         ratios.append(mu_rel / target_mu)
@@ -85,9 +103,11 @@ def sampling_decision(measures: list[dict], n_snap: int, max_snap: int,
         ratios.append(phi_err / target_phi)
     worst = max(ratios) if ratios else 0.0
     if converged and worst <= 1.0:
-        return SamplingDecision(0, "target", mu_rel, phi_err, converged)
+        return SamplingDecision(0, "target", mu_rel, phi_err, converged, transient)
     if n_snap >= max_snap:
-        return SamplingDecision(0, "cap", mu_rel, phi_err, converged)
-    wanted = n_snap * (worst * AIM) ** 2 if converged and math.isfinite(worst) else 0.0
-    extra = max(int(math.ceil(wanted)) - n_snap, int(math.ceil(MIN_EXTENSION * n_snap)), 1)
-    return SamplingDecision(min(extra, max_snap - n_snap), None, mu_rel, phi_err, converged)
+        return SamplingDecision(0, "cap", mu_rel, phi_err, converged, transient)
+    kept = n_snap - transient
+    wanted = kept * (worst * AIM) ** 2 if converged and math.isfinite(worst) else 0.0
+    extra = max(int(math.ceil(wanted)) - kept, int(math.ceil(MIN_EXTENSION * n_snap)), 1)
+    return SamplingDecision(min(extra, max_snap - n_snap), None, mu_rel, phi_err, converged,
+                            transient)

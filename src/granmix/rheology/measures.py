@@ -23,6 +23,7 @@ averages over the analysed region (a convenience); the local values are ``summar
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -65,6 +66,7 @@ MEASURE_META = {
 PROFILES_FILE = "profiles.nc"
 SUMMARY_FILE = "summary.json"
 SNAPSHOT_FILE = "snapshots.h5"
+RUN_FILE = "run.json"
 GRAVITY_TOLERANCE = 1e-12  # |g| [m/s^2] below which a run has no gravity
 
 
@@ -371,6 +373,10 @@ def coarse_grain_run(run_dir, *, cutoff: float | None = None, n_bins: int | None
     """Coarse-grain a run folder: read ``DIR/snapshots.h5``, write ``DIR/profiles.nc`` and
     ``DIR/summary.json`` (both atomically). Arguments as :func:`coarse_grain_frames`.
 
+    The leading snapshots that the run's sampling to a target set aside as transient
+    (``transient_snapshots`` of ``DIR/run.json``, docs/protocol.md#sampling-to-a-target-error)
+    are left out; the summary says how many.
+
     Returns
     -------
     (xarray.Dataset, dict)
@@ -378,12 +384,15 @@ def coarse_grain_run(run_dir, *, cutoff: float | None = None, n_bins: int | None
         and the summary (``MEASURE_KEYS``, each ``{"value", "stderr"}`` in SI units).
     """
     from granmix.snapshots import atomic_write_json, open_snapshots
+    from granmix.snapshots.atomic import read_json_object
 
     run_dir = Path(run_dir)
+    transient = int((read_json_object(run_dir / RUN_FILE) or {}).get("transient_snapshots") or 0)
     with open_snapshots(run_dir / SNAPSHOT_FILE) as reader:
-        ds, summary = coarse_grain_frames(iter(reader), dict(reader.attrs), cutoff=cutoff,
-                                          n_bins=n_bins, wall_exclusion=wall_exclusion,
-                                          geometry=geometry)
+        ds, summary = coarse_grain_frames(itertools.islice(reader, transient, None),
+                                          dict(reader.attrs), cutoff=cutoff, n_bins=n_bins,
+                                          wall_exclusion=wall_exclusion, geometry=geometry)
+    summary["transient_snapshots"] = transient
     write_netcdf(ds, run_dir / PROFILES_FILE)
     atomic_write_json(run_dir / SUMMARY_FILE, summary)
     return ds, summary

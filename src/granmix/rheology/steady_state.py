@@ -58,3 +58,37 @@ def steady_start(series: dict[str, np.ndarray], window: int, rel_tol: float = 0.
         if all(half_window_drift(a[k - window:k]) < rel_tol for a in arrays):
             return k - 1
     return None
+
+
+#: Batch size of the truncation rule (MSER-5: White, Cobb & Spratt 2000).
+MSER_BATCH = 5
+
+
+def mser_truncation(x: np.ndarray, batch: int = MSER_BATCH) -> int:
+    """Leading samples of ``x`` that belong to the initial transient, by MSER-``batch``.
+
+    The marginal standard error rule (White, Simulation 69, 323, 1997; batched, White, Cobb &
+    Spratt, Proc. Winter Sim. Conf. 2000): with ``z_1 .. z_k`` the means of consecutive batches
+    of ``batch`` samples, truncate the ``d`` batches that minimise
+
+        MSER(d) = sum_{j > d} (z_j - mean(z_{d+1..k}))^2 / (k - d)^2,
+
+    the squared standard error of the truncated mean, as if its batches were independent.
+    Dropping a drifting start lowers the variance more than it shortens the series; dropping
+    part of a stationary series raises MSER on average (~sigma^2 / (k - d)), so the minimum
+    stays near the start. ``d`` is searched over the first half of the batches, the rule's
+    usual bound (a minimum over a short tail is the noise of a few batches): a series still
+    drifting, or too short to tell, loses its first half, and what is judged is its second.
+    Returns ``d * batch`` (0 for fewer than 4 batches).
+    """
+    x = np.asarray(x, dtype=float)
+    k = len(x) // batch
+    if k < 4:
+        return 0
+    z = x[: k * batch].reshape(k, batch).mean(axis=1)
+    z = z - z.mean()  # the sums below then lose no digits to a large mean
+    tail_n = np.arange(k, 0, -1, dtype=float)  # k - d for d = 0 .. k-1
+    s1 = np.cumsum(z[::-1])[::-1]
+    s2 = np.cumsum((z * z)[::-1])[::-1]
+    mser = (s2 - s1 * s1 / tail_n) / tail_n**2
+    return int(np.argmin(mser[: k // 2 + 1])) * batch
