@@ -22,13 +22,17 @@ from granmix.rheology.measures import coarse_grain_run
 CELL = {"length_x": 5.0, "length_z": 5.0, "bed_height": 10.0, "initial_solid_fraction": 0.35}
 # (target I, transient strain, sampling window strain): 48 t_p and 30 t_p of sampling.
 CASES = {"high": (0.5, 6.0, 24.0), "low": (0.1, 2.0, 3.0)}
-# Measured on this cell, seeds 1-3 (docs/servo.md): plate stress / P - 1 = +0.28, +0.58,
-# -0.24 % (high), +1.09, -1.00, +1.63 % (low: over 30 t_p the window mean still carries the
-# slow damper's c_s dh / (P A T), the gap wandering by ~0.2 D43); upper / lower shear rate
-# 0.98, 0.93, 0.99 (high), 0.73, 1.16, 0.97 (low: a 4 D43 bulk, halves of 2 D43 under a
-# 2 D43 kernel).
-PLATE_TOLERANCE = {"high": 0.01, "low": 0.03}
-SYMMETRY_TOLERANCE = {"high": 0.15, "low": 0.4}
+SEEDS = (1, 2, 3)
+# Measured on this cell (AMD EPYC with AVX-512, numba 0.68), seeds 1-8 (high) and 1-6 (low):
+# plate stress / P - 1 = -0.15, -0.21, +0.31, +0.71, +0.32, -0.42, -1.66, -0.01 % (high: sd
+# 0.7 %), -0.04, +0.09, -0.19, +0.73, -1.64, +0.03 % (low); upper / lower shear rate 1.03,
+# 0.93, 0.97, 1.01, 0.90, 0.91 (high), 0.78, 1.07, 1.23, 0.91, 0.64, 1.54 (low: a 4 D43 bulk,
+# halves of 2 D43 under a 2 D43 kernel). One trajectory is one draw of that scatter, and
+# another processor draws another: the criteria judge the mean of three seeds (sd of the mean
+# 0.4 % for the plate, 0.17 for the low ratio), each seed only against gross failure.
+PLATE_TOLERANCE = {"high": 0.01, "low": 0.01}  # |mean error| (the acceptance criterion)
+PLATE_SEED_TOLERANCE = 0.03  # any one seed: ~4 sd
+SYMMETRY_TOLERANCE = {"high": 0.1, "low": 0.4}  # |mean ratio - 1|
 
 
 def config(I: float, transient: float, window: float, seed: int) -> RunConfig:
@@ -57,25 +61,29 @@ def measure(case: str, seed: int, folder) -> dict:
 
 @pytest.fixture(scope="module", params=sorted(CASES))
 def case(request, tmp_path_factory):
-    folder = tmp_path_factory.mktemp(request.param)
-    result = measure(request.param, 1, folder)
-    (folder / "measured.json").write_text(json.dumps(result))
-    return request.param, result
+    results = []
+    for seed in SEEDS:
+        folder = tmp_path_factory.mktemp(f"{request.param}-{seed}")
+        results.append(measure(request.param, seed, folder))
+        (folder / "measured.json").write_text(json.dumps(results[-1]))
+    return request.param, results
 
 
 def test_servo_holds_the_plate_stress(case):
-    """The relative law has no bias (docs/servo.md): the window mean misses P only by the
-    plate's momentum and gap changes over the window, within 1 % over 48 t_p at I = 0.5;
-    at I = 0.1 over 30 t_p the tolerance is twice the largest of the three seeds' 1.6 %
-    (the old servo, with the bed started at rest: +1.8 % at 0.5 and -1.0 % at 0.1 in a
-    larger cell)."""
-    name, result = case
-    assert abs(result["plate_error"]) < PLATE_TOLERANCE[name]
+    """The relative law has no bias (docs/servo.md): a window mean misses P only by the plate's
+    momentum and gap changes over the window, a fluctuation (48 t_p at I = 0.5, 30 t_p at 0.1).
+    Criterion: the seeds' mean error within 1 %, each seed within 3 % (the old servo, with the
+    bed started at rest: +1.8 % at 0.5 and -1.0 % at 0.1 in a larger cell; a biased law misses
+    in every seed alike)."""
+    name, results = case
+    errors = [r["plate_error"] for r in results]
+    assert abs(np.mean(errors)) < PLATE_TOLERANCE[name]
+    assert max(abs(e) for e in errors) < PLATE_SEED_TOLERANCE
 
 
 def test_bulk_shear_rate_is_the_same_in_both_halves(case):
-    """Upper / lower bulk shear rate; a profile localised under the plate gives >> 1 (the
-    old servo with the bed started at rest, 6 x 6 x 12 D43: 2.96 at I = 0.5, 1.69 at 0.1).
-    Tolerances: about twice the largest deviation of seeds 1-3."""
-    name, result = case
-    assert abs(result["rate_ratio"] - 1.0) < SYMMETRY_TOLERANCE[name]
+    """Upper / lower bulk shear rate, mean of the seeds; a profile localised under the plate
+    gives >> 1 in every seed (the old servo with the bed started at rest, 6 x 6 x 12 D43: 2.96
+    at I = 0.5, 1.69 at 0.1). Tolerances: 2.5 sd of the mean of three (measured scatter above)."""
+    name, results = case
+    assert abs(np.mean([r["rate_ratio"] for r in results]) - 1.0) < SYMMETRY_TOLERANCE[name]
