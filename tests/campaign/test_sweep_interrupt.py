@@ -109,10 +109,13 @@ def _chain(config, out, reference, stops):
     """Stop and resume a 2-job sweep once per entry of ``stops``. The first stop must catch both
     jobs running; a job may finish between the stop request and its next safe point (a resumed
     job near its end), or not have started yet, so each job is checked against the stops that
-    caught it running (a new checkpoint step): its last
-    checkpoint step is where run.json says it resumed, its restarts the stops that caught it."""
+    caught it running (a new checkpoint step): its last checkpoint step is where run.json says
+    it resumed, and its restarts lie between the stops that caught it with a new checkpoint and
+    the stops that reported it at all (a session that resumed it and was stopped before its next
+    checkpoint reports the old step; under load that happens)."""
     last_step: dict[str, int] = {}
     caught: dict[str, int] = {}
+    reported: dict[str, int] = {}
     for k, (signum, to_group) in enumerate(stops):
         code, lines, children = _interrupt(config, out, signum, to_group, wait_for_all=k == 0)
         assert len(children) >= 2, children  # two workers (+ the resource tracker) ran
@@ -133,6 +136,7 @@ def _chain(config, out, reference, stops):
             # reports its earlier checkpoint: that stop did not catch it running.
             if step != last_step.get(job):
                 caught[job] = caught.get(job, 0) + 1
+            reported[job] = reported.get(job, 0) + 1
             last_step[job] = step
         assert not (out / ".stop").exists()
     assert len(last_step) == 2  # each job was stopped mid-run at least once
@@ -145,7 +149,8 @@ def _chain(config, out, reference, stops):
                                   check_exact=True)
     for job, step in last_step.items():  # resumed from its last checkpoint, not restarted
         run = json.loads((out / "runs" / job / "run.json").read_text())
-        assert run["resumed_from_step"] == step > 0 and run["restarts"] == caught[job]
+        assert run["resumed_from_step"] == step > 0
+        assert caught[job] <= run["restarts"] <= reported[job]
         assert_same_snapshots(ref_out / "runs" / job / "snapshots.h5",
                               out / "runs" / job / "snapshots.h5")
 
