@@ -11,7 +11,7 @@ import pytest
 from granmix.core.errors import InputError
 from granmix.protocol import ENGINES, ProtocolRun, ProtocolSpec
 from granmix.protocol.machine import COMPACTION_CHUNKS, RAMP_CHUNKS
-from granmix.protocol.steady import STEADY_CHUNKS, STEADY_PERSISTENCE
+from granmix.protocol.steady import STEADY_CHUNKS
 
 DT = 1e-4  # [s]
 GAP = 0.05  # [m]
@@ -83,9 +83,9 @@ def test_phases_ask_for_the_lengths_the_spec_gives():
     transient = round(1.0 / STEADY_CHUNKS / rate / DT)
     every = round(0.1 / rate / DT)
     n_snap = round(round(1.0 / rate / DT) / every)  # window / interval
-    # stationary series: steady once a full window and the one PERSISTENCE chunks earlier pass
-    expected = ([compaction] * COMPACTION_CHUNKS + ramp
-                + [transient] * (STEADY_CHUNKS + STEADY_PERSISTENCE) + [every] * (n_snap - 1))
+    # stationary series: steady after exactly STEADY_CHUNKS transient chunks
+    expected = ([compaction] * COMPACTION_CHUNKS + ramp + [transient] * STEADY_CHUNKS
+                + [every] * (n_snap - 1))
     assert driver.chunks == expected
     assert driver.shear_started == 1
     assert driver.drives == pytest.approx([V * k / RAMP_CHUNKS for k in range(1, 11)])
