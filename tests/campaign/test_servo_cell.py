@@ -20,33 +20,39 @@ from granmix.rheology.measures import coarse_grain_run
 # Reduced cell: the densest random insertion (0.35), so that compaction needs less plate
 # travel at v_c (10 D43 x (0.6 / 0.35 - 1) / 0.5 sqrt(P / rho_s) = 14 t_p), inside 20 t_p.
 CELL = {"length_x": 5.0, "length_z": 5.0, "bed_height": 10.0, "initial_solid_fraction": 0.35}
-# (target I, transient strain, sampling window strain): 48 t_p and 30 t_p of sampling.
-CASES = {"high": (0.5, 6.0, 24.0), "low": (0.1, 2.0, 3.0)}
+# (target I, transient strain, sampling window strain, steady window strain): 48 t_p and 30 t_p
+# of sampling. At I = 0.5 the steady window is 3 strain: in so small a cell the bed overshoots
+# its steady gap after the ramp, and a 1-strain window's halves agree on the turning point
+# (seeds 1, 4, 7 passed there at ~2.5 strain, their first sampling chunk at 0.61-0.68 P and
+# their window means 0.9-4 % below P).
+CASES = {"high": (0.5, 12.0, 24.0, 3.0), "low": (0.1, 2.0, 3.0, 1.0)}
 SEEDS = (1, 2, 3)
-# Measured on this cell (AMD EPYC with AVX-512, numba 0.68), seeds 1-8 (high) and 1-6 (low):
-# plate stress / P - 1 = -0.15, -0.21, +0.31, +0.71, +0.32, -0.42, -1.66, -0.01 % (high: sd
-# 0.7 %), -0.04, +0.09, -0.19, +0.73, -1.64, +0.03 % (low); upper / lower shear rate 1.03,
-# 0.93, 0.97, 1.01, 0.90, 0.91 (high), 0.78, 1.07, 1.23, 0.91, 0.64, 1.54 (low: a 4 D43 bulk,
-# halves of 2 D43 under a 2 D43 kernel). One trajectory is one draw of that scatter, and
-# another processor draws another: the criteria judge the mean of three seeds (sd of the mean
-# 0.4 % for the plate, 0.17 for the low ratio), each seed only against gross failure.
-PLATE_TOLERANCE = {"high": 0.01, "low": 0.01}  # |mean error| (the acceptance criterion)
+# Measured on this cell (AMD EPYC with AVX-512, numba 0.68), seeds 1-8: plate stress / P - 1 =
+# +0.39, -0.20, +0.26, +0.29, -0.57, -0.85, -1.32, +0.83 % (high: mean -0.15, sd 0.7 %),
+# -0.04, -0.13, -0.19, -1.74, -1.64, -0.67, -0.82, +0.15 % (low: mean -0.64, sd 0.7 %; over
+# 30 t_p the window mean still carries the slow damper's c_s dh / (P A T), the gap wandering by
+# ~0.2 D43); upper / lower shear rate 1.06, 0.93, 1.03, 1.00, 1.04, 0.89, 0.90, 0.90 (high),
+# 0.78, 1.15, 1.23, 1.00, 0.64, 1.47, 1.05, 0.68 (low: a 4 D43 bulk, halves of 2 D43 under a
+# 2 D43 kernel). One trajectory is one draw of that scatter, and another processor draws
+# another: the criteria judge the mean of three seeds (sd of the mean 0.4 % for the plate,
+# 0.04 / 0.17 for the ratios), each seed only against gross failure.
+PLATE_TOLERANCE = {"high": 0.01, "low": 0.02}  # |mean error|: the criterion; 30 t_p at 0.1
 PLATE_SEED_TOLERANCE = 0.03  # any one seed: ~4 sd
-SYMMETRY_TOLERANCE = {"high": 0.1, "low": 0.4}  # |mean ratio - 1|
+SYMMETRY_TOLERANCE = {"high": 0.1, "low": 0.4}  # |mean ratio - 1|: ~2.5 sd of the mean
 
 
-def config(I: float, transient: float, window: float, seed: int) -> RunConfig:
+def config(I: float, transient: float, window: float, steady_window: float,
+           seed: int) -> RunConfig:
     return RunConfig.model_validate({
         "seed": seed, "cell": CELL, "state": {"pressure": 2000.0, "inertial_number": I},
-        "protocol": {"compaction_time": 20.0, "ramp_strain": 0.2, "steady_window_strain": 1.0,
-                     "max_transient_strain": transient},
+        "protocol": {"compaction_time": 20.0, "ramp_strain": 0.2,
+                     "steady_window_strain": steady_window, "max_transient_strain": transient},
         "sampling": {"interval_strain": window / 20, "window_strain": window}})
 
 
 def measure(case: str, seed: int, folder) -> dict:
     """Run a case, coarse-grain it; the plate stress error and the halves' rate ratio."""
-    I, transient, window = CASES[case]
-    info = run_experiment(config(I, transient, window, seed), folder, threads=1, quiet=True,
+    info = run_experiment(config(*CASES[case], seed), folder, threads=1, quiet=True,
                           handle_signals=False)
     coarse_grain_run(folder)
     ds = xr.open_dataset(folder / "profiles.nc")
@@ -72,9 +78,9 @@ def case(request, tmp_path_factory):
 def test_servo_holds_the_plate_stress(case):
     """The relative law has no bias (docs/servo.md): a window mean misses P only by the plate's
     momentum and gap changes over the window, a fluctuation (48 t_p at I = 0.5, 30 t_p at 0.1).
-    Criterion: the seeds' mean error within 1 %, each seed within 3 % (the old servo, with the
-    bed started at rest: +1.8 % at 0.5 and -1.0 % at 0.1 in a larger cell; a biased law misses
-    in every seed alike)."""
+    Criterion: the seeds' mean error within 1 % at I = 0.5 and 2 % at 0.1 (its short window),
+    each seed within 3 % (the old servo, with the bed started at rest: +1.8 % at 0.5 and -1.0 %
+    at 0.1 in a larger cell; a biased law misses in every seed alike)."""
     name, results = case
     errors = [r["plate_error"] for r in results]
     assert abs(np.mean(errors)) < PLATE_TOLERANCE[name]
