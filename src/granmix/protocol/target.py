@@ -17,9 +17,9 @@ not converge has no trustworthy error yet: it counts as above target.
 
 Before the errors are taken, the leading snapshots that still belong to the transient are set
 aside (:func:`granmix.rheology.steady_state.mser_truncation` on mu and on phi, the larger of
-the two): the steady-state test's one-strain window does not see a slow drift, such as the
-dilation of a chained run that stepped down in I and compacted past its steady density. Errors
-(and the summary, which leaves the same snapshots out) come from what follows.
+the two): the steady-state test's window (one strain by default) does not see a slow drift,
+such as the dilation of a chained run that stepped down in I and compacted past its steady
+density. Errors (and the summary, which leaves the same snapshots out) come from what follows.
 """
 
 from __future__ import annotations

@@ -11,6 +11,10 @@ Choosing ``window``: long enough that the fluctuations of a half-window mean are
 ``rel_tol`` (the shear force of a small cell fluctuates by tens of per cent from sample to sample,
 so the window should hold at least ~20 decorrelated samples; the shear-cell protocol uses a
 window of about one strain unit).
+
+After the fact, :func:`mser_truncation` finds how much of a recorded series' start still
+belongs to the transient (sampling to a target error uses it on the sampled mu and phi: a drift
+too slow for the window above).
 """
 
 from __future__ import annotations
