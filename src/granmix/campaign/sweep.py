@@ -38,7 +38,8 @@ from granmix.core.errors import GranmixError
 from granmix.snapshots.atomic import atomic_write_bytes, atomic_write_json, ensure_writable_dir
 
 RUNS = "runs"
-POLL_SECONDS = 0.5  # how often the parent looks for a signal while jobs run
+POLL_SECONDS = 0.1  # how often the parent looks for a signal while jobs run (a job shorter
+#                    than this after a signal completes instead of stopping)
 KILL_WAIT_SECONDS = 10.0  # for killed workers to be reaped
 
 
