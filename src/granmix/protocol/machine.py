@@ -319,5 +319,4 @@ class ProtocolRun:
             pressure=self.P, sampling_steps=self.sampling_steps,
             sampling_wall=self.sampling_wall, sampling_ended_by=self.sampling_ended_by,
             sampling_errors=self.sampling_errors,
-            transient_snapshots=(self.sampling_errors or {}).get("transient_snapshots", 0),
             inertial_matching=self.matching if self.spec.match_inertial_number else None)

@@ -36,9 +36,6 @@ class ProtocolResult:
         ``"cap"`` (the strain cap reached first: the targets were not met)
     sampling_errors : with targets, the run-time errors when sampling stopped
         (``mu_rel_stderr``, ``phi_stderr``, ``converged``, ``transient_snapshots``); None without
-    transient_snapshots : leading snapshots of the window that sampling to a target set aside as
-        transient (docs/protocol.md#sampling-to-a-target-error); coarse graining leaves them
-        out. 0 for a fixed window
     inertial_matching : with ``match_inertial_number``, one {"strain", "V" [m/s], "steady",
         "I_bulk"} per window tried (the last one's V was sampled); None without
     """
@@ -58,8 +55,14 @@ class ProtocolResult:
     sampling_wall: float
     sampling_ended_by: str | None = None
     sampling_errors: dict | None = None
-    transient_snapshots: int = 0
     inertial_matching: list[dict] | None = None
+
+    @property
+    def transient_snapshots(self) -> int:
+        """Leading snapshots of the window that sampling to a target set aside as transient
+        (docs/protocol.md#sampling-to-a-target-error); coarse graining leaves them out. 0 for
+        a fixed window."""
+        return int((self.sampling_errors or {}).get("transient_snapshots", 0))
 
     @property
     def normal_stress(self) -> float:
