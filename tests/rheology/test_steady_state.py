@@ -54,7 +54,9 @@ def _ar1(n, tau, rng):
 
 def test_mser_keeps_nearly_all_of_a_stationary_series():
     """100 correlated stationary series (400 samples, correlation 3): measured, 1.8 % cut on
-    average and at most 20 %; the bounds give the rule room without letting it eat a series."""
+    average and at most 20 %. The maximum is these seeds': 100 others (test_statistics' ar1,
+    other draws) gave 3.6 % and 43 %, so only the mean bound is a property of the rule; the
+    maximum guards these seeds against a rule that eats series."""
     cut = [mser_truncation(_ar1(400, 3.0, np.random.default_rng(s))) / 400 for s in range(100)]
     assert np.mean(cut) < 0.05
     assert max(cut) <= 0.25
