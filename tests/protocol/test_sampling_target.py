@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.signal import lfilter
 
 from granmix.core.errors import InputError
 from granmix.protocol import ProtocolRun
@@ -30,7 +31,9 @@ def _noise(n, seed):
 def test_errors_of_white_noise_are_sigma_over_root_n():
     """Pooled over seeds, the relative mu error and the phi error of 256 samples are the
     analytic 0.05 / 16 and 0.004 / 16 within 10 % (the scatter of 20 block estimates)."""
-    mu, phi = zip(*[series_errors(_noise(256, s))[:2] for s in range(20)], strict=True)
+    mu, phi = zip(*[(e["mu"].stderr, e["phi"].stderr)
+                    for e in map(series_errors, (_noise(256, s) for s in range(20)))],
+                  strict=True)
     assert np.mean(mu) == pytest.approx(SIGMA_MU / MU / 16, rel=0.1)
     assert np.mean(phi) == pytest.approx(SIGMA_PHI / 16, rel=0.1)
 
@@ -47,8 +50,9 @@ def test_the_mu_error_is_relative_to_the_friction_of_the_mean_stress():
                                                                                 strict=True)]
     snaps = [{"mu": tk / pk, "phi": PHI, "stress": s}
              for pk, tk, s in zip(p, tau, stresses, strict=True)]
-    with_stress = series_errors(snaps)[0]
-    without = series_errors([{k: v for k, v in m.items() if k != "stress"} for m in snaps])[0]
+    with_stress = series_errors(snaps)["mu"].stderr
+    without = series_errors([{k: v for k, v in m.items() if k != "stress"}
+                             for m in snaps])["mu"].stderr
     of_mean_stress, mean_of_mu = tau.mean() / p.mean(), np.mean(tau / p)
     assert mean_of_mu / of_mean_stress > 1.05
     assert with_stress / without == pytest.approx(mean_of_mu / of_mean_stress, rel=1e-9)
@@ -77,6 +81,46 @@ def test_an_unconverged_error_is_never_taken_as_met():
     assert not d.converged and d.ended_by is None and d.extra > 0
 
 
+def _stop_on_ar1(a, trials, seed, sd=0.01, target=0.002, window=20, cap=4000):
+    """The decisions a run takes, on ``trials`` AR(1) phi series (mu white, untargeted); per
+    series (mean of the kept snapshots, reported stderr, exact stderr of that mean)."""
+    rng = np.random.default_rng(seed)
+    k = np.arange(1, cap)
+    out = []
+    for _ in range(trials):
+        e = rng.standard_normal(cap) * np.sqrt(1 - a * a)
+        e[0] = rng.standard_normal()
+        phi = sd * lfilter([1.0], [1.0, -a], e)
+        mu = MU + SIGMA_MU * rng.standard_normal(cap)
+        n = window
+        while True:
+            series = [{"mu": m, "phi": p} for m, p in zip(mu[:n], phi[:n], strict=True)]
+            d = sampling_decision(series, n, cap, None, target)
+            if d.extra == 0:
+                break
+            n += d.extra
+        kept = n - d.transient
+        j = k[: kept - 1]
+        exact = sd * np.sqrt((1 + 2 * np.sum((1 - j / kept) * a**j)) / kept)
+        out.append((phi[d.transient:n].mean(), d.phi_stderr, exact))
+    return np.array(out)
+
+
+def test_a_target_stop_reports_an_honest_error():
+    """Sampling to a target decides again and again on a growing series, so it stops where
+    a noisy error estimate first looks small enough. On 150 AR(1) series (correlation time 5
+    snapshots; target 0.002 against noise sd 0.01, the truth needing 251 snapshots), the
+    reported 95 % interval must hold the true mean (0) in >= 82 % of the stops and the true
+    error may exceed 1.1 x target in <= 25 %. Measured with benchmarks/stopping_rule.py
+    (300 series): 0.89 and 0.14; stopping on the first estimate under the target, as the rule
+    did before it asked for 20 effective samples, an upper bound and no drift: 0.74 and 0.58
+    (at correlation 10: 0.54 and 0.76)."""
+    r = _stop_on_ar1(np.exp(-1 / 5), 150, seed=11)
+    mean, reported, exact = r.T
+    assert np.mean(np.abs(mean) <= 1.96 * reported) >= 0.82
+    assert np.mean(exact > 1.1 * 0.002) <= 0.25
+
+
 def _drifting(n, seed, excess=0.011, decay=60.0):
     """The noise above with phi starting ``excess`` too dense and relaxing over ``decay``
     snapshots: a chained run that stepped down in I and compacted past its steady density
@@ -94,7 +138,8 @@ def test_a_drifting_start_is_set_aside_before_the_errors(seed):
     series = _drifting(400, seed)
     d = sampling_decision(series, 400, 1000, 0.01, 0.001)
     assert 60 <= d.transient <= 200 and d.transient == transient_snapshots(series)
-    assert (d.mu_rel_stderr, d.phi_stderr) == series_errors(series[d.transient:])[:2]
+    kept = series_errors(series[d.transient:])
+    assert (d.mu_rel_stderr, d.phi_stderr) == (kept["mu"].stderr, kept["phi"].stderr)
     phi = np.array([m["phi"] for m in series])
     stderr = SIGMA_PHI / math.sqrt(400)
     assert phi.mean() - PHI > 5 * stderr

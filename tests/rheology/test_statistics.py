@@ -5,7 +5,7 @@ import pytest
 from scipy.signal import lfilter
 
 from granmix.core.errors import InputError
-from granmix.rheology.statistics import block_average, block_average_columns
+from granmix.rheology.statistics import block_average, block_average_columns, drift_z
 
 
 def ar1(a: float, n: int, replicas: int, seed: int) -> np.ndarray:
@@ -74,3 +74,28 @@ def test_columns_are_block_averaged_independently():
         r = block_average(x[:, k])
         assert mean[k] == r.mean and err[k] == r.stderr and ok[k] == r.converged
     assert np.isnan(mean[2]) and np.isnan(err[2]) and not ok[2]
+
+
+@pytest.mark.parametrize("a", [0.0, 0.5, 0.8])
+def test_drift_z_is_standard_normal_on_stationary_noise(a):
+    """400 stationary series of 400 samples: measured sd of z 0.98 / 1.02 / 1.13 and
+    |z| >= 2 in 3.7 / 5.2 / 7.5 % (a = 0, 0.5, 0.8; at a = 0.9 and 100 samples, ten
+    correlation times, sd 1.5: too short for its correlation time). Bounds: mean within 0.15
+    (0.05 expected scatter), sd in [0.85, 1.25], at most 12 % beyond 2."""
+    z = np.array([drift_z(r) for r in ar1(a, 400, 400, seed=int(10 * a) + 400)])
+    assert abs(z.mean()) < 0.15
+    assert 0.85 < z.std() < 1.25
+    assert np.mean(np.abs(z) >= 2.0) < 0.12
+
+
+def test_drift_z_sees_a_relaxing_start():
+    """A start 2.6 standard deviations high relaxing over 60 of 400 samples (a = 0.5): measured
+    |z| >= 2 in 91 % of 200 series (a straight ramp of the same size in every one). The error
+    comes from the residuals about the line: the drift itself reads as correlation to the
+    blocking of the series (it gave z = -1.5 to -1.7 on five such series of white noise)."""
+    t = np.arange(400)
+    z = np.array([drift_z(r + 3.0 * np.exp(-t / 60.0)) for r in ar1(0.5, 400, 200, seed=3)])
+    assert np.mean(np.abs(z) >= 2.0) > 0.8
+    ramp = np.array([drift_z(r + np.linspace(1.0, -1.0, 400)) for r in ar1(0.5, 400, 50, 4)])
+    assert np.all(ramp < -2.0)
+    assert drift_z(np.ones(10)) == 0.0 and drift_z([1.0, 2.0]) == 0.0

@@ -290,8 +290,7 @@ class ProtocolRun:
             return True
         d = sampling_decision(self.sample_measures, self.n_snap, self.max_snap,
                               self.spec.target_mu_stderr, self.spec.target_phi_stderr)
-        self.sampling_errors = {"mu_rel_stderr": d.mu_rel_stderr, "phi_stderr": d.phi_stderr,
-                                "converged": d.converged, "transient_snapshots": d.transient}
+        self.sampling_errors = d.report()
         if d.extra == 0:
             self.sampling_ended_by = d.ended_by
             return True

@@ -162,3 +162,25 @@ def block_average_columns(series) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             mean[k], err[k], ok[k] = r.mean, r.stderr, r.converged
     shape = a.shape[1:]
     return mean.reshape(shape), err.reshape(shape), ok.reshape(shape)
+
+
+def drift_z(series) -> float:
+    """Significance of a linear drift over a correlated 1D series [-].
+
+    ``z = b n / (sqrt(12) s)``, with b the least-squares slope per sample, n the length and s
+    the standard error of the mean of the residuals about the line (:func:`block_average`).
+    For a stationary series whose long-run variance is n s^2, the slope's variance is
+    12 n s^2 / n^3 (n much longer than the correlation time), so z is a standard normal
+    variable there; a transient still relaxing gives |z| >> 1. The residuals, not the series,
+    give s: a drift inflates the blocking's error of the series itself (it reads as long
+    correlation) and would hide behind it. 0 for fewer than 3 samples or a zero error."""
+    x = np.asarray(series, dtype=np.float64).ravel()
+    n = len(x)
+    if n < 3:
+        return 0.0
+    t = np.arange(n) - 0.5 * (n - 1)
+    slope = float(np.dot(t, x - x.mean()) / np.dot(t, t))
+    s = block_average(x - x.mean() - slope * t).stderr
+    if not s > 0:
+        return 0.0
+    return slope * n / (np.sqrt(12.0) * s)
