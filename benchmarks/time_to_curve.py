@@ -9,18 +9,22 @@ The curve: ``--points`` inertial numbers log-spaced from ``--I-min`` to ``--I-ma
 Lees-Edwards box at P = 2 kPa (monodisperse 5 mm, or 2-5 mm 50/50 by volume), the protocol of
 the reduced campaign (``granmix.campaign.profiles.REDUCED_PROTOCOL``), a snapshot every 0.05
 strain. A point meets the targets when its coarse-grained block-averaged errors (summary.json,
-what ``granmix cg`` reports) are stderr(mu) / mu <= ``--target-mu`` and stderr(phi) <=
-``--target-phi``, both blockings converged. ``--quick``: 3 points from 0.15 to 0.5 in a box
+what ``granmix cg`` reports) pass the test a run that samples to a target stops on
+(``granmix.protocol.target.SeriesError``, docs/protocol.md#sampling-to-a-target-error): for mu
+(stderr / mu against ``--target-mu``) and phi (stderr against ``--target-phi``), a converged
+blocking, at least 20 effective samples, no drift, and the error's upper bound under the
+target. Both protocols are judged by that one test: an error bar from a few effective samples
+does not count as met for either. ``--quick``: 3 points from 0.15 to 0.5 in a box
 of 5 D43 (~140 grains), targets 3 % and 0.003 (stderr(phi) = 0.001 needs ~50 strain units in a
 box of ~250 grains: measured 0.0013 after 32 at I = 0.22 and 0.5), windows up to 8 strain: a
 check of the procedure in ~15 minutes, not the measurement.
 
 old: what a user does today: independent runs from fresh packings, every point with the same
   fixed sampling window. The shortest window that brings every point under the targets is
-  found by doubling: the whole curve with ``--window`` strain, then 2x, 4x, ... (up to
-  ``--max-window``) until every point passes. The old time is the wall time of that last,
-  passing curve alone (the search before it is not counted: a user who knew the window would
-  not pay it).
+  found by doubling: the whole curve with ``--old-window`` strain (default ``--window``), then
+  2x, 4x, ... (up to ``--max-window``) until every point passes. The old time is the wall time
+  of that last, passing curve alone (the search before it is not counted: a user who knew the
+  window would not pay it).
 new: one chained sweep (``[sweep] chain = true``, docs/protocol.md#chained-sweeps) that
   samples to the targets (``target_mu_stderr`` / ``target_phi_stderr``, at least ``--window``,
   at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers
@@ -52,6 +56,7 @@ from granmix.campaign.bench import machine_info
 from granmix.campaign.profiles import REDUCED_PROTOCOL
 from granmix.campaign.sweep import run_sweep
 from granmix.config.sweep import SweepConfig
+from granmix.protocol.target import SeriesError
 
 RESULTS = Path(__file__).resolve().parent / "results"
 MONO = [{"diameter_mm": 5.0, "density": 1050.0, "friction": 0.53, "restitution": 0.6,
@@ -88,6 +93,8 @@ def timed_sweep(sweep: SweepConfig, out: Path, workers: int) -> tuple[float, lis
         run = json.loads((job / "run.json").read_text())
         summary = json.loads((job / "summary.json").read_text())
         points.append({
+            **{f"{key}_{field}": summary[key].get(field) for key in ("mu", "phi")
+               for field in ("effective_samples", "n_blocks", "drift_z")},
             "I": row["target_inertial_number"], "mu": row["mu"],
             "mu_rel_stderr": row["mu_stderr"] / abs(row["mu"]), "phi": row["phi"],
             "phi_stderr": row["phi_stderr"],
@@ -101,15 +108,26 @@ def timed_sweep(sweep: SweepConfig, out: Path, workers: int) -> tuple[float, lis
     return wall, sorted(points, key=lambda p: -p["I"])
 
 
+def judged_errors(p: dict) -> dict[str, SeriesError]:
+    """A point's mu and phi errors as the stop-at-target test sees them."""
+    return {key: SeriesError(p[f"{key}_rel_stderr" if key == "mu" else "phi_stderr"],
+                             p["converged"], int(p[f"{key}_n_blocks"] or 0),
+                             float(p[f"{key}_effective_samples"] or 0.0),
+                             float(p[f"{key}_drift_z"] or 0.0))
+            for key in ("mu", "phi")}
+
+
 def meets(p: dict, args) -> bool:
-    return (p["converged"] and p["mu_rel_stderr"] <= args.target_mu
-            and p["phi_stderr"] <= args.target_phi)
+    e = judged_errors(p)
+    return (e["mu"].judged and e["phi"].judged and e["mu"].bound <= args.target_mu
+            and e["phi"].bound <= args.target_phi)
 
 
 def describe(p: dict, args) -> str:
     start = "compaction" if p["started_from"] == "compaction" else "chained"
     return (f"  I={p['I']:<8.4g} mu={p['mu']:.4f} +- {100 * p['mu_rel_stderr']:5.2f}%  "
             f"phi={p['phi']:.4f} +- {p['phi_stderr']:.4f}  "
+            f"n_eff {p['mu_effective_samples'] or 0:.0f}/{p['phi_effective_samples'] or 0:.0f}  "
             f"{'meets' if meets(p, args) else 'MISSES'} targets  "
             f"window={p['sampling_strain']:6.2f} ({p['ended_by']}; "
             f"{p.get('transient_strain', 0.0):.2f} set aside)  steady={p['steady']}  "
@@ -153,6 +171,8 @@ def main(argv=None) -> float:
     ap.add_argument("--target-phi", type=float, help="stderr(phi) (0.001; quick 0.003)")
     ap.add_argument("--window", type=float, default=1.0,
                     help="old: first window tried; new: shortest window [strain]")
+    ap.add_argument("--old-window", type=float,
+                    help="old: first window tried [strain] (default --window)")
     ap.add_argument("--max-window", type=float,
                     help="longest window [strain] (32; quick 8)")
     ap.add_argument("--workers", type=int, default=1, help="pool size of both sweeps")
@@ -188,7 +208,7 @@ def main(argv=None) -> float:
         print(f"new (chained, sampling to target): {new_wall:.1f} s")
         for p in new:
             print(describe(p, args), flush=True)
-        tries, window = [], args.window
+        tries, window = [], args.old_window or args.window
         while True:
             wall, old = timed_sweep(sweep_of(base, points, {"window_strain": window}),
                                     tmp / f"old-{window:g}", args.workers)

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granmix.rheology.formulas import friction_2d
-from granmix.rheology.statistics import block_average, drift_z
+from granmix.rheology.statistics import block_average, drift_z, effective_samples
 from granmix.rheology.steady_state import mser_truncation
 
 #: An extension adds at least this fraction of the snapshots taken so far.
@@ -145,12 +145,8 @@ def transient_snapshots(measures: list[dict]) -> int:
 def _series_error(x: np.ndarray, scale: float) -> SeriesError:
     """The :class:`SeriesError` of one series, its error divided by ``scale``."""
     b = block_average(x)
-    if not math.isfinite(b.stderr):
-        return SeriesError(math.nan, False, b.n_blocks, 0.0, 0.0)
-    var = float(np.var(x, ddof=1))
-    n_eff = var / b.stderr**2 if b.stderr > 0 else (math.inf if var == 0 else 0.0)
-    return SeriesError(b.stderr / scale, b.converged, b.n_blocks, float(n_eff),
-                       float(drift_z(x)))
+    return SeriesError(b.stderr / scale, b.converged, b.n_blocks,
+                       effective_samples(x, b.stderr), float(drift_z(x)))
 
 
 def series_errors(measures: list[dict]) -> dict[str, SeriesError]:

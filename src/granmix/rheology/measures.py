@@ -48,7 +48,12 @@ from granmix.rheology.formulas import (
     pressure,
     shear_stress_ratio,
 )
-from granmix.rheology.statistics import block_average, block_average_columns
+from granmix.rheology.statistics import (
+    block_average,
+    block_average_columns,
+    drift_z,
+    effective_samples,
+)
 
 MEASURE_KEYS = ("mu", "mu_3d", "tau_over_P", "P", "phi", "I", "Theta", "T", "gammadot")
 MODES = ("simple_shear", "gravity", "slope", "lees_edwards")
@@ -155,13 +160,21 @@ def _bulk_fields(rho, phi, mom, kin, con, mask):
     return avg(rho, 0), avg(phi, 0), avg(mom, 1), avg(kin, 2), avg(kin + con, 2)
 
 
-def _entry(value, stderr, converged=None) -> dict:
+def _entry(value, stderr, converged=None, series=None, n_blocks: int = 0) -> dict:
+    """A summary entry: value and stderr (None where not finite); with the block average's
+    ``converged``, and with the ``series`` it came from, how far its error can be trusted:
+    ``effective_samples`` (var / stderr^2), ``n_blocks`` and ``drift_z``
+    (granmix.rheology.statistics; docs/measures.md#errors)."""
     def clean(v):
         v = float(v)
         return v if math.isfinite(v) else None
     out = {"value": clean(value), "stderr": clean(stderr)}
     if converged is not None:
         out["block_converged"] = bool(converged)
+    if series is not None:
+        out["effective_samples"] = clean(effective_samples(series, stderr))
+        out["n_blocks"] = int(n_blocks)
+        out["drift_z"] = clean(drift_z(series))
     return out
 
 
@@ -236,7 +249,7 @@ def summarize(cg, attrs: dict, *, mode: str, wall_exclusion: float) -> tuple[xr.
         finite = np.isfinite(bulk_t[key])
         if finite.all():
             r = block_average(bulk_t[key])
-            summary[key] = _entry(bulk[key], r.stderr, r.converged)
+            summary[key] = _entry(bulk[key], r.stderr, r.converged, bulk_t[key], r.n_blocks)
         else:
             summary[key] = _entry(bulk[key], float("nan"), False)
     if mode in ("simple_shear", "lees_edwards"):  # one homogeneous shear is what it measures

@@ -33,6 +33,7 @@ At each level an odd leading sample is dropped, so any length works.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -162,6 +163,20 @@ def block_average_columns(series) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             mean[k], err[k], ok[k] = r.mean, r.stderr, r.converged
     shape = a.shape[1:]
     return mean.reshape(shape), err.reshape(shape), ok.reshape(shape)
+
+
+def effective_samples(series, stderr: float) -> float:
+    """Uncorrelated samples' worth of a series whose mean has standard error ``stderr``:
+    var(x) / stderr^2 [-] (n for white noise, n / g for a statistical inefficiency g). The
+    block estimator is trustworthy from ~20 correlation times, about 10 of these (g ~ 2 tau);
+    inf for a constant series, 0 where the error is not finite."""
+    x = np.asarray(series, dtype=np.float64).ravel()
+    if len(x) < 2 or not np.isfinite(stderr):
+        return 0.0
+    var = float(np.var(x, ddof=1))
+    if stderr == 0.0:
+        return math.inf if var == 0.0 else 0.0
+    return var / stderr**2
 
 
 def drift_z(series) -> float:
