@@ -11,7 +11,7 @@ import pytest
 
 from granmix.cli.app import main
 from granmix.rheology.fits import determined, fit_rheology
-from granmix.rheology.quality import flagged, run_warnings
+from granmix.rheology.quality import flagged, run_warnings, short_error_bars
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "figures"))
 from synthetic_sweeps import MONO, sweep  # noqa: E402
@@ -79,6 +79,32 @@ def test_run_warnings_name_each_problem():
     assert run_warnings({**ok, "profile_r2": 0.735}) == [
         "velocity profile not linear: R^2 0.735 < 0.98 (shear localised)"]
     assert run_warnings({**ok, "profile_r2": 0.987}) == []
+
+
+def test_short_error_bars_are_named_but_not_flagged():
+    """phi at I = 0.5 in a 6 D43 box holds ~8 effective samples after 16 strain: its error bar
+    is named as short, the point is not a warning (its value is as good as any); a row from
+    before the column existed names nothing."""
+    row = {"steady": True, "mu_effective_samples": 575.0, "phi_effective_samples": 8.0}
+    assert short_error_bars(row) == ["phi"] and run_warnings(row) == []
+    assert short_error_bars({**row, "phi_effective_samples": 15.7}) == []
+    assert short_error_bars({**row, "mu_effective_samples": 9.9}) == ["mu", "phi"]
+    assert short_error_bars({"steady": True}) == []
+
+
+def test_sweep_summary_counts_the_short_error_bars(tmp_path, capsys):
+    import pandas as pd
+
+    from granmix.cli.sweep import _print_summary
+
+    table = pd.DataFrame({"job": ["I0.5_a", "I0.01_b"], "warnings": ["", ""],
+                          "mu_effective_samples": [575.0, 120.0],
+                          "phi_effective_samples": [8.0, 40.0]})
+    _print_summary(table, tmp_path, quiet=False)
+    shown = capsys.readouterr().out
+    assert "2 runs in" in shown and "with warnings" not in shown
+    assert "note: 1 runs' error bars come from fewer than 10 effective samples" in shown
+    assert "I0.5_a (phi)" in shown and "I0.01_b" not in shown
 
 
 def test_fit_leaves_out_runs_with_warnings_unless_asked(tmp_path, capsys):

@@ -77,6 +77,8 @@ def results_row(job_dir: Path) -> dict:
         entry = summary.get(k, {})
         row[k] = entry.get("value")
         row[f"{k}_stderr"] = entry.get("stderr")
+    for k in ("mu", "phi"):  # how far the error bars hold (docs/measures.md#errors)
+        row[f"{k}_effective_samples"] = summary.get(k, {}).get("effective_samples")
     # Structure measures (bond order, profile shape): optional, so that a folder coarse-grained
     # before they were measured stays complete.
     order = summary.get("q6_bar")

@@ -46,7 +46,10 @@ def sweep(
 
 
 def _print_summary(table, out: Path, quiet: bool) -> None:
-    """The runs and their warnings (docs/batch.md, "Warnings"), then where the table is."""
+    """The runs and their warnings (docs/batch.md, "Warnings"), where the table is, and the runs
+    whose error bars come from too few effective samples."""
+    from granmix.rheology.quality import RELIABLE_EFFECTIVE_SAMPLES, short_error_bars
+
     flagged = table[table["warnings"].fillna("") != ""] if "warnings" in table else table[:0]
     if not quiet:
         for _, row in flagged.iterrows():
@@ -54,6 +57,13 @@ def _print_summary(table, out: Path, quiet: bool) -> None:
     note = (f" ({len(flagged)} with warnings: left out of fits unless --include-unsteady)"
             if len(flagged) else "")
     typer.echo(f"{len(table)} runs in {out / 'results.parquet'}{note}")
+    short = [(row["job"], short_error_bars(row)) for _, row in table.iterrows()]
+    short = [(job, keys) for job, keys in short if keys]
+    if short:
+        typer.echo(f"note: {len(short)} runs' error bars come from fewer than "
+                   f"{RELIABLE_EFFECTIVE_SAMPLES:g} effective samples (underestimates: sample "
+                   "longer; docs/measures.md#errors): "
+                   + ", ".join(f"{job} ({'/'.join(keys)})" for job, keys in short))
 
 
 @app.command()

@@ -27,6 +27,13 @@ A point is flagged when
 
 Flagged points are shown in the sweep summary, drawn hollow in the figures and left out of the
 fits unless asked for (``granmix fit --include-unsteady``).
+
+Apart from the warnings, :func:`short_error_bars` names the measures whose error bar comes from
+fewer than ``RELIABLE_EFFECTIVE_SAMPLES`` (10) effective samples (``mu_effective_samples``,
+``phi_effective_samples`` of the results table): the block estimator's intervals hold from
+about 20 correlation times, 10 effective samples, and below that the error is an underestimate
+(docs/measures.md#errors). Such a point's value is as good as any; only its error bar is short,
+so it stays in the fits and the sweep summary counts it.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ I_TOLERANCE = 0.20  # [-] relative distance of measured I from its target
 PRESSURE_TOLERANCE = 0.01  # [-] relative error of the plate's normal stress
 ORDERED_Q6 = 0.23  # [-] bulk mean q6-bar above which the bed counts as ordered
 LINEAR_PROFILE_R2 = 0.98  # [-] R^2 of the bulk velocity profile's line below which it is not
+RELIABLE_EFFECTIVE_SAMPLES = 10.0  # [-] effective samples from which a block error holds
 
 
 def _number(value) -> float | None:
@@ -76,6 +84,17 @@ def run_warnings(row) -> list[str]:
     q6 = _number(get("q6_bar"))
     if q6 is not None and q6 > ORDERED_Q6:
         out.append(f"bulk ordered: q6_bar {q6:.3f} > {ORDERED_Q6} (amorphous: ~0.21)")
+    return out
+
+
+def short_error_bars(row) -> list[str]:
+    """The measures (``mu``, ``phi``) of one results row whose error comes from fewer than
+    RELIABLE_EFFECTIVE_SAMPLES effective samples; rows without the columns name none."""
+    out = []
+    for key in ("mu", "phi"):
+        n_eff = _number(row.get(f"{key}_effective_samples"))
+        if n_eff is not None and n_eff < RELIABLE_EFFECTIVE_SAMPLES:
+            out.append(key)
     return out
 
 
