@@ -19,9 +19,9 @@ Why the stop asks more than "estimate below target": the decision is taken again
 a growing series, so a stop on the estimate alone is the first time a noisy estimate dips
 under the target, and it comes early where the estimate is low. On correlated noise of known
 error (AR(1), correlation 1-10 snapshots, 300 series each) that rule stopped with 95 %
-intervals that held the true mean 51-86 % of the time, and with the true error above 1.1 x
-target in 41-78 % of the runs; with the three conditions, 90-93 % and 10-13 %
-(docs/protocol.md#sampling-to-a-target-error, the table).
+intervals that held the true mean 54-89 % of the time, and with the true error above 1.1 x
+target in 36-76 % of the runs; with the conditions above, 89-92 % and 10-14 %
+(``benchmarks/stopping_rule.py``; docs/protocol.md#sampling-to-a-target-error, the table).
 
 mu's target is relative (stderr / |mean|), phi's absolute.
 
@@ -50,9 +50,10 @@ from granmix.rheology.steady_state import mser_truncation
 MIN_EXTENSION = 0.25
 #: Aim this much below the target when estimating the snapshots needed (errors scatter).
 AIM = 1.1
-#: A judged series holds at least this many effective samples, var(x) / stderr(mean)^2: the
-#: block estimator's error is trustworthy from ~20 correlation times
-#: (granmix.rheology.statistics).
+#: A judged series holds at least this many effective samples, var(x) / stderr(mean)^2. The
+#: block estimator's intervals hold from ~20 correlation times, ~10 of these, on a series of
+#: fixed length (granmix.rheology.statistics); a decision taken again and again needs more:
+#: with 10 the stop's intervals held 80-91 % of the time, with 20 89-92 %.
 MIN_EFFECTIVE_SAMPLES = 20.0
 #: One-sided normal quantile of the error's upper bound (90 %).
 CONFIDENCE_Z = 1.28
