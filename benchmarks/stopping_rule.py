@@ -25,6 +25,7 @@ import argparse
 import math
 
 import numpy as np
+from scipy.signal import lfilter
 
 from granmix.protocol.target import sampling_decision
 
@@ -32,14 +33,11 @@ SD, TARGET, WINDOW, CAP = 0.01, 0.002, 20, 4000
 
 
 def ar1(n: int, tau: float, rng) -> np.ndarray:
-    """Unit-variance AR(1) series of correlation time ``tau`` samples."""
+    """Unit-variance AR(1) series of correlation time ``tau`` samples, started stationary."""
     a = math.exp(-1.0 / tau)
     e = rng.standard_normal(n) * math.sqrt(1.0 - a * a)
-    x = np.empty(n)
-    x[0] = rng.standard_normal()
-    for i in range(1, n):
-        x[i] = a * x[i - 1] + e[i]
-    return x
+    e[0] = rng.standard_normal()
+    return lfilter([1.0], [1.0, -a], e)
 
 
 def true_stderr(n: int, tau: float) -> float:

@@ -9,12 +9,15 @@ The curve: ``--points`` inertial numbers log-spaced from ``--I-min`` to ``--I-ma
 Lees-Edwards box at P = 2 kPa (monodisperse 5 mm, or 2-5 mm 50/50 by volume), the protocol of
 the reduced campaign (``granmix.campaign.profiles.REDUCED_PROTOCOL``), a snapshot every 0.05
 strain. A point meets the targets when its coarse-grained block-averaged errors (summary.json,
-what ``granmix cg`` reports) pass the test a run that samples to a target stops on
-(``granmix.protocol.target.SeriesError``, docs/protocol.md#sampling-to-a-target-error): for mu
-(stderr / mu against ``--target-mu``) and phi (stderr against ``--target-phi``), a converged
-blocking, at least 20 effective samples, no drift, and the error's upper bound under the
-target. Both protocols are judged by that one test: an error bar from a few effective samples
-does not count as met for either. ``--quick``: 3 points from 0.15 to 0.5 in a box
+what ``granmix cg`` reports) can be trusted and are under the targets, as a run that samples
+to a target judges them (``granmix.protocol.target.SeriesError``,
+docs/protocol.md#sampling-to-a-target-error): for mu (stderr / mu against ``--target-mu``) and
+phi (stderr against ``--target-phi``), a converged blocking, at least 20 effective samples
+(``reliable``), and the error's upper bound under the target. Both protocols are judged by that
+one test: an error bar from a few effective samples does not count as met for either. The
+stop's drift guard is not part of it: it keeps a run from stopping inside a transient, but as a
+one-shot test of 12 series (6 points, mu and phi) at 2 sigma it fails a stationary curve by
+chance about half the time. ``--quick``: 3 points from 0.15 to 0.5 in a box
 of 5 D43 (~140 grains), targets 3 % and 0.003 (stderr(phi) = 0.001 needs ~50 strain units in a
 box of ~250 grains: measured 0.0013 after 32 at I = 0.22 and 0.5), windows up to 8 strain: a
 check of the procedure in ~15 minutes, not the measurement.
@@ -119,7 +122,7 @@ def judged_errors(p: dict) -> dict[str, SeriesError]:
 
 def meets(p: dict, args) -> bool:
     e = judged_errors(p)
-    return (e["mu"].judged and e["phi"].judged and e["mu"].bound <= args.target_mu
+    return (e["mu"].reliable and e["phi"].reliable and e["mu"].bound <= args.target_mu
             and e["phi"].bound <= args.target_phi)
 
 

@@ -89,10 +89,14 @@ class SeriesError:
         return self.stderr * (1.0 + CONFIDENCE_Z / math.sqrt(2.0 * max(self.n_blocks - 1, 1)))
 
     @property
+    def reliable(self) -> bool:
+        """The error bar can be trusted: converged, at least MIN_EFFECTIVE_SAMPLES."""
+        return self.converged and self.effective_samples >= MIN_EFFECTIVE_SAMPLES
+
+    @property
     def judged(self) -> bool:
-        """Converged, at least MIN_EFFECTIVE_SAMPLES, and no drift (|drift| < DRIFT_Z)."""
-        return (self.converged and self.effective_samples >= MIN_EFFECTIVE_SAMPLES
-                and abs(self.drift) < DRIFT_Z)
+        """Reliable, and no drift (|drift| < DRIFT_Z): what a stop needs."""
+        return self.reliable and abs(self.drift) < DRIFT_Z
 
 
 @dataclass(frozen=True)
