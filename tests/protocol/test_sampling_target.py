@@ -111,10 +111,11 @@ def test_a_target_stop_reports_an_honest_error():
     a noisy error estimate first looks small enough. On 150 AR(1) series (correlation time 5
     snapshots; target 0.002 against noise sd 0.01, the truth needing 251 snapshots), the
     reported 95 % interval must hold the true mean (0) in >= 82 % of the stops and the true
-    error may exceed 1.1 x target in <= 25 %. Measured with benchmarks/stopping_rule.py
-    (300 series): 0.89 and 0.14; stopping on the first estimate under the target, as the rule
-    did before it asked for 20 effective samples, an upper bound and no drift: 0.74 and 0.58
-    (at correlation 10: 0.54 and 0.76)."""
+    error may exceed 1.1 x target in <= 25 %. Measured on these 150 series: 0.887 and 0.140
+    (benchmarks/stopping_rule.py, 300 others: 0.89 and 0.14); stopping on the first estimate
+    under the target, as the rule did before it asked for 20 effective samples, an upper bound
+    and no drift: 0.660 and 0.547 here (0.74 and 0.58; at correlation 10, 0.54 and 0.76).
+    The bounds sit 2.6 binomial sd below / above what was measured."""
     r = _stop_on_ar1(np.exp(-1 / 5), 150, seed=11)
     mean, reported, exact = r.T
     assert np.mean(np.abs(mean) <= 1.96 * reported) >= 0.82
