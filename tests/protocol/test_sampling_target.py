@@ -115,7 +115,7 @@ def test_a_target_stop_reports_an_honest_error():
     (benchmarks/stopping_rule.py, 300 others: 0.89 and 0.14); stopping on the first estimate
     under the target, as the rule did before it asked for 20 effective samples, an upper bound
     and no drift: 0.660 and 0.547 here (0.74 and 0.58; at correlation 10, 0.54 and 0.76).
-    The bounds sit 2.6 binomial sd below / above what was measured."""
+    The bounds sit 2.6 and 3.9 binomial sd from what was measured."""
     r = _stop_on_ar1(np.exp(-1 / 5), 150, seed=11)
     mean, reported, exact = r.T
     assert np.mean(np.abs(mean) <= 1.96 * reported) >= 0.82
