@@ -107,25 +107,35 @@ class SamplingDecision:
     ----------
     extra : snapshots to add (0: stop)
     ended_by : ``"target"``, ``"cap"``, or None while extending
-    mu_rel_stderr, phi_stderr : the errors now (NaN: not enough samples)
-    converged : both block averages converged
+    errors : per series (``"mu"``, ``"phi"``) the :class:`SeriesError` of the kept snapshots
     transient : leading snapshots set aside as transient (:func:`transient_snapshots`)
-    errors : per series (``"mu"``, ``"phi"``) the :class:`SeriesError` judged
     """
 
     extra: int
     ended_by: str | None
-    mu_rel_stderr: float
-    phi_stderr: float
-    converged: bool
+    errors: dict[str, SeriesError]
     transient: int = 0
-    errors: dict | None = None
+
+    @property
+    def mu_rel_stderr(self) -> float:
+        """stderr(mu) / mu now (NaN: not enough samples)."""
+        return self.errors["mu"].stderr
+
+    @property
+    def phi_stderr(self) -> float:
+        """stderr(phi) now (NaN: not enough samples)."""
+        return self.errors["phi"].stderr
+
+    @property
+    def converged(self) -> bool:
+        """Both block averages converged."""
+        return all(e.converged for e in self.errors.values())
 
     def report(self) -> dict:
         """The decision as run.json's ``sampling_errors`` (JSON-able)."""
         out = {"mu_rel_stderr": self.mu_rel_stderr, "phi_stderr": self.phi_stderr,
                "converged": self.converged, "transient_snapshots": self.transient}
-        for key, e in (self.errors or {}).items():
+        for key, e in self.errors.items():
             out[f"{key}_effective_samples"] = e.effective_samples
             out[f"{key}_drift_z"] = e.drift
         return out
@@ -187,18 +197,16 @@ def sampling_decision(measures: list[dict], n_snap: int, max_snap: int,
     targeted = [(errors[key], target) for key, target in (("mu", target_mu), ("phi", target_phi))
                 if target is not None]
     converged = all(e.converged for e in errors.values())
-    decision = {"mu_rel_stderr": errors["mu"].stderr, "phi_stderr": errors["phi"].stderr,
-                "converged": converged, "transient": transient, "errors": errors}
     ratios = [e.bound / target for e, target in targeted]
     worst = max(ratios) if ratios else 0.0
     if all(e.judged for e, _ in targeted) and worst <= 1.0:
-        return SamplingDecision(0, "target", **decision)
+        return SamplingDecision(0, "target", errors, transient)
     if n_snap >= max_snap:
-        return SamplingDecision(0, "cap", **decision)
+        return SamplingDecision(0, "cap", errors, transient)
     kept = n_snap - transient
     wanted = kept * (worst * AIM) ** 2 if converged and math.isfinite(worst) else 0.0
     for e, _ in targeted:  # too few uncorrelated samples to trust the error yet
         if e.converged and 0 < e.effective_samples < MIN_EFFECTIVE_SAMPLES:
             wanted = max(wanted, kept * MIN_EFFECTIVE_SAMPLES / e.effective_samples)
     extra = max(int(math.ceil(wanted)) - kept, int(math.ceil(MIN_EXTENSION * n_snap)), 1)
-    return SamplingDecision(min(extra, max_snap - n_snap), None, **decision)
+    return SamplingDecision(min(extra, max_snap - n_snap), None, errors, transient)
