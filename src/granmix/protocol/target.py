@@ -145,16 +145,13 @@ def _series(measures: list[dict], key: str) -> np.ndarray:
     return np.array([m[key] for m in measures], dtype=float)
 
 
-def transient_snapshots(measures: list[dict]) -> int:
+def transient_snapshots(measures: list[dict], errors: dict[str, SeriesError] | None = None) -> int:
     """Leading snapshots of ``measures`` that belong to the transient: over the mu and phi
     series that drift (|drift_z| >= DRIFT_Z), the larger MSER truncation; 0 when neither
-    does."""
-    cuts = [0]
-    for key in SERIES:
-        x = _series(measures, key)
-        if len(x) >= 3 and abs(drift_z(x)) >= DRIFT_Z:
-            cuts.append(mser_truncation(x))
-    return max(cuts)
+    does. ``errors``: :func:`series_errors` of ``measures`` when already computed."""
+    errors = series_errors(measures) if errors is None else errors
+    return max((mser_truncation(_series(measures, key)) for key in SERIES
+                if abs(errors[key].drift) >= DRIFT_Z), default=0)
 
 
 def _series_error(x: np.ndarray, scale: float) -> SeriesError:
@@ -192,8 +189,9 @@ def sampling_decision(measures: list[dict], n_snap: int, max_snap: int,
     errors are those of the snapshots after the transient ones; the extension asks for what
     the kept ones need.
     """
-    transient = transient_snapshots(measures)
-    errors = series_errors(measures[transient:])
+    whole = series_errors(measures)
+    transient = transient_snapshots(measures, whole)
+    errors = series_errors(measures[transient:]) if transient else whole
     targeted = [(errors[key], target) for key, target in (("mu", target_mu), ("phi", target_phi))
                 if target is not None]
     converged = all(e.converged for e in errors.values())
