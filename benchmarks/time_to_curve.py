@@ -2,7 +2,7 @@
 sampling to a target error plus chained state points, side by side on the same machine.
 
     .venv/bin/python benchmarks/time_to_curve.py --quick          # 3 points, ~140 grains
-    .venv/bin/python benchmarks/time_to_curve.py                  # 8 points 3e-3..0.5, ~590
+    .venv/bin/python benchmarks/time_to_curve.py                  # 8 points 3e-3..0.5, ~250
     .venv/bin/python benchmarks/time_to_curve.py --bidisperse     # 2-5 mm 50/50 by volume
 
 The curve: ``--points`` inertial numbers log-spaced from ``--I-min`` to ``--I-max`` in the
@@ -22,18 +22,25 @@ of 5 D43 (~140 grains), targets 3 % and 0.003 (stderr(phi) = 0.001 needs ~50 str
 box of ~250 grains: measured 0.0013 after 32 at I = 0.22 and 0.5), windows up to 8 strain: a
 check of the procedure in ~15 minutes, not the measurement.
 
+The default case fits about an hour of two cores: a box of 6 D43 (~250 grains) and
+stderr(phi) <= 0.002. An honest phi error at I = 0.5 in that box needs ~40 strain (phi is
+correlated over ~2 strain there), and the old protocol then pays that window at every point, so
+the old curve alone takes ~40 minutes at I = 3e-3; ``--target-phi 0.001`` needs ~4x the strain
+(``--max-window 256``), and ``--box 8`` ~2.4x the grains: hours for the old curve.
+
 old: what a user does today: independent runs from fresh packings, every point with the same
   fixed sampling window. The shortest window that brings every point under the targets is
-  found by doubling: the whole curve with ``--old-window`` strain (default ``--window``), then
-  2x, 4x, ... (up to ``--max-window``) until every point passes. The old time is the wall time
-  of that last, passing curve alone (the search before it is not counted: a user who knew the
+  bracketed on the doubling grid from ``--old-window`` strain (:func:`shortest_passing`): a
+  curve that passes is tried again with half the window (not below ``--window``), one that
+  fails with twice the window (not above ``--max-window``). The old time is the wall time of
+  the shortest passing curve alone (the search around it is not counted: a user who knew the
   window would not pay it).
 new: one chained sweep (``[sweep] chain = true``, docs/protocol.md#chained-sweeps) that
   samples to the targets (``target_mu_stderr`` / ``target_phi_stderr``, at least ``--window``,
   at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers
   (``--chains`` K: K chains instead).
 
-Both run as ``granmix sweep`` does, on a local pool of ``--workers`` = W processes (default 1;
+Both run as ``granmix sweep`` does, on a local pool of ``--workers`` = W processes (default 2;
 the old curve's independent points and the new curve's W chains share the W workers alike; the
 speed-up is stated for the given W). A small chained sweep with
 targets runs first, untimed, so that neither side pays the kernels' compilation. Each point's
@@ -49,9 +56,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -151,6 +160,24 @@ def agreement(new: list[dict], old: list[dict]) -> list[dict]:
     return out
 
 
+def shortest_passing(first: float, lowest: float, highest: float,
+                     passes: Callable[[float], bool]) -> float | None:
+    """The shortest window ``first * 2**k`` in [lowest, highest] for which ``passes`` holds,
+    found by halving a passing window until its half fails (or would fall below ``lowest``) and
+    doubling a failing one; None if every window up to ``highest`` fails. ``passes`` runs a
+    whole curve, so each window is tried once."""
+    window = first
+    if passes(window):
+        while window / 2 >= lowest and passes(window / 2):
+            window /= 2
+        return window
+    while 2 * window <= highest:
+        window *= 2
+        if passes(window):
+            return window
+    return None
+
+
 def warm_up(base: dict, tmp: Path, workers: int) -> None:
     """Compile every kernel the timed sweeps use (engine, coarse graining, chained start)."""
     small = {**base, "cell": {**base["cell"], "length_x": 4.0, "length_z": 4.0,
@@ -169,26 +196,28 @@ def main(argv=None) -> float:
     ap.add_argument("--points", type=int, help="number of inertial numbers (8; quick 3)")
     ap.add_argument("--I-min", type=float, help="smallest I (3e-3; quick 0.15)")
     ap.add_argument("--I-max", type=float, default=0.5, help="largest I")
-    ap.add_argument("--box", type=float, help="cube side [D43] (8, bidisperse 7; quick 5)")
+    ap.add_argument("--box", type=float, help="cube side [D43] (6, bidisperse 7; quick 5)")
     ap.add_argument("--target-mu", type=float, help="stderr(mu) / mu (0.02; quick 0.03)")
-    ap.add_argument("--target-phi", type=float, help="stderr(phi) (0.001; quick 0.003)")
+    ap.add_argument("--target-phi", type=float, help="stderr(phi) (0.002; quick 0.003)")
     ap.add_argument("--window", type=float, default=1.0,
                     help="old: first window tried; new: shortest window [strain]")
     ap.add_argument("--old-window", type=float,
-                    help="old: first window tried [strain] (default --window)")
+                    help="old: first window tried [strain] (32; quick 4)")
     ap.add_argument("--max-window", type=float,
-                    help="longest window [strain] (32; quick 8)")
-    ap.add_argument("--workers", type=int, default=1, help="pool size of both sweeps")
+                    help="longest window [strain] (64; quick 8)")
+    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                    help="pool size of both sweeps (2, or 1 on one core)")
     ap.add_argument("--chains", type=int, help="chains of the new curve (default --workers)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
     # The quick case's looser targets: see the module docstring.
     args.target_mu = args.target_mu or (0.03 if args.quick else 0.02)
-    args.target_phi = args.target_phi or (0.003 if args.quick else 0.001)
-    args.max_window = args.max_window or (8.0 if args.quick else 32.0)
+    args.target_phi = args.target_phi or (0.003 if args.quick else 0.002)
+    args.max_window = args.max_window or (8.0 if args.quick else 64.0)
+    args.old_window = args.old_window or (4.0 if args.quick else 32.0)
     n = args.points or (3 if args.quick else 8)
     I_min = args.I_min or (0.15 if args.quick else 3e-3)
-    box = args.box or (5.0 if args.quick else 7.0 if args.bidisperse else 8.0)
+    box = args.box or (5.0 if args.quick else 7.0 if args.bidisperse else 6.0)
     points = [float(I_min * (args.I_max / I_min) ** (k / max(n - 1, 1))) for k in range(n)]
     base = base_config(args, box)
     machine = machine_info()
@@ -211,8 +240,9 @@ def main(argv=None) -> float:
         print(f"new (chained, sampling to target): {new_wall:.1f} s")
         for p in new:
             print(describe(p, args), flush=True)
-        tries, window = [], args.old_window or args.window
-        while True:
+        tries = []
+
+        def passes(window: float) -> bool:
             wall, old = timed_sweep(sweep_of(base, points, {"window_strain": window}),
                                     tmp / f"old-{window:g}", args.workers)
             ok = all(meets(p, args) for p in old)
@@ -221,19 +251,22 @@ def main(argv=None) -> float:
                   f"{sum(meets(p, args) for p in old)}/{len(old)} points meet the targets")
             for p in old:
                 print(describe(p, args), flush=True)
-            if ok or 2 * window > args.max_window:
-                break
-            window *= 2
-    old_wall = tries[-1]["wall"]
+            return ok
+
+        shortest = shortest_passing(args.old_window, args.window, args.max_window, passes)
+    # Without a passing window the longest tried stands, as a lower bound of the old time.
+    chosen = (next(t for t in tries if t["window"] == shortest) if shortest is not None
+              else max(tries, key=lambda t: t["window"]))
+    old_wall = chosen["wall"]
     speedup = old_wall / new_wall
-    agree = agreement(new, tries[-1]["points"])
+    agree = agreement(new, chosen["points"])
     print("new against old, z = difference / combined error:")
     for a in agree:
         print(f"  I={a['I']:<8.4g} mu z={a['z_mu']:+5.2f}  phi z={a['z_phi']:+5.2f}")
     total = time.monotonic() - t_start
     machine["loadavg_end"] = machine_info()["loadavg"]
-    lines = [f"old: window {tries[-1]['window']:g} strain, {old_wall:.1f} s"
-             + ("" if tries[-1]["all_meet"] else
+    lines = [f"old: window {chosen['window']:g} strain, {old_wall:.1f} s"
+             + ("" if chosen["all_meet"] else
                 f" (NOT every point meets the targets at the longest window {args.max_window:g}:"
                 " the old time is a lower bound)"),
              f"new: {new_wall:.1f} s, {sum(meets(p, args) for p in new)}/{len(new)} points meet "
