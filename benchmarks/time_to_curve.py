@@ -34,7 +34,12 @@ old: what a user does today: independent runs from fresh packings, every point w
   curve that passes is tried again with half the window (not below ``--window``), one that
   fails with twice the window (not above ``--max-window``). The old time is the wall time of
   the shortest passing curve alone (the search around it is not counted: a user who knew the
-  window would not pay it).
+  window would not pay it). The doubling grid is then refined without more DEM
+  (:func:`refine_window`): the runs of the longer window of the bracket, cut after each window
+  on a grid of 1/32 of it, are the runs of those windows; the shortest cut at which every point
+  meets the targets sets the old time, interpolated between the two measured curves.
+  ``--keep DIR`` keeps the run folders; ``--refine-from RESULT.json --keep DIR`` refines a
+  finished result from them.
 new: one chained sweep (``[sweep] chain = true``, docs/protocol.md#chained-sweeps) that
   samples to the targets (``target_mu_stderr`` / ``target_phi_stderr``, at least ``--window``,
   at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers
@@ -54,6 +59,8 @@ phi: the protocols measure the same state points, so |z| > 2 flags a bias), and 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import itertools
 import json
 import math
 import os
@@ -68,7 +75,9 @@ from granmix.campaign.bench import machine_info
 from granmix.campaign.profiles import REDUCED_PROTOCOL
 from granmix.campaign.sweep import run_sweep
 from granmix.config.sweep import SweepConfig
-from granmix.protocol.target import SeriesError
+from granmix.protocol.target import SeriesError, series_errors
+from granmix.rheology.measures import coarse_grain_frames, snapshot_bulk
+from granmix.snapshots import open_snapshots
 
 RESULTS = Path(__file__).resolve().parent / "results"
 MONO = [{"diameter_mm": 5.0, "density": 1050.0, "friction": 0.53, "restitution": 0.6,
@@ -105,19 +114,26 @@ def timed_sweep(sweep: SweepConfig, out: Path, workers: int) -> tuple[float, lis
         run = json.loads((job / "run.json").read_text())
         summary = json.loads((job / "summary.json").read_text())
         points.append({
-            **{f"{key}_{field}": summary[key].get(field) for key in ("mu", "phi")
-               for field in ("effective_samples", "n_blocks", "drift_z")},
-            "I": row["target_inertial_number"], "mu": row["mu"],
-            "mu_rel_stderr": row["mu_stderr"] / abs(row["mu"]), "phi": row["phi"],
-            "phi_stderr": row["phi_stderr"],
-            "converged": bool(summary["mu"].get("block_converged")
-                              and summary["phi"].get("block_converged")),
-            "steady": bool(run["steady"]), "sampling_strain": run["sampling_strain"],
+            **summary_errors(summary),
+            "job": row["job"], "I": row["target_inertial_number"], "mu": row["mu"],
+            "phi": row["phi"], "steady": bool(run["steady"]),
+            "sampling_strain": run["sampling_strain"],
             "transient_strain": (run.get("transient_snapshots", 0) * run["sampling_strain"]
                                  / max(run["n_snapshots"] - 1, 1)),
             "ended_by": run.get("sampling_ended_by"), "started_from": run["started_from"],
             "run_wall": run["wall_time"], "n_particles": run["n_particles"]})
     return wall, sorted(points, key=lambda p: -p["I"])
+
+
+def summary_errors(summary: dict) -> dict:
+    """A point's error fields, as :func:`meets` judges them, from its summary.json."""
+    mu, phi = summary["mu"], summary["phi"]
+    return {**{f"{key}_{field}": summary[key].get(field) for key in ("mu", "phi")
+               for field in ("effective_samples", "n_blocks", "drift_z")},
+            "mu_rel_stderr": (mu["stderr"] / abs(mu["value"]) if mu["stderr"] is not None
+                              else math.inf),
+            "phi_stderr": phi["stderr"] if phi["stderr"] is not None else math.inf,
+            "converged": bool(mu.get("block_converged") and phi.get("block_converged"))}
 
 
 def judged_errors(p: dict) -> dict[str, SeriesError]:
@@ -129,10 +145,82 @@ def judged_errors(p: dict) -> dict[str, SeriesError]:
             for key in ("mu", "phi")}
 
 
-def meets(p: dict, args) -> bool:
-    e = judged_errors(p)
+def errors_meet(e: dict[str, SeriesError], args) -> bool:
+    """Both series' errors can be trusted and their upper bounds meet the targets."""
     return (e["mu"].reliable and e["phi"].reliable and e["mu"].bound <= args.target_mu
             and e["phi"].bound <= args.target_phi)
+
+
+def meets(p: dict, args) -> bool:
+    return errors_meet(judged_errors(p), args)
+
+
+def cut_meets(job: Path, n_snapshots: int, args) -> bool:
+    """Whether a run's first ``n_snapshots`` snapshots, coarse-grained as ``granmix cg`` does,
+    meet the targets."""
+    with open_snapshots(job / "snapshots.h5") as reader:
+        _, summary = coarse_grain_frames(itertools.islice(reader, n_snapshots),
+                                         dict(reader.attrs))
+    return meets(summary_errors(summary), args)
+
+
+def run_measures(job: Path) -> list[dict]:
+    """Per snapshot of a finished run, the bulk measures sampling to a target watches
+    (:func:`granmix.rheology.measures.snapshot_bulk`; their errors are those ``granmix cg``
+    reports for the same snapshots)."""
+    with open_snapshots(job / "snapshots.h5") as reader:
+        attrs = dict(reader.attrs)
+        return [snapshot_bulk(frame, attrs) for frame in reader]
+
+
+def refine_window(lower: dict, upper: dict, runs: Path, args) -> dict:
+    """The shortest window above a failing curve's (``lower``) and up to a longer curve's
+    (``upper``), on a grid of 1/32 of the longer window, at which every point meets the
+    targets, with its wall time (``window`` None if there is none); ``missing``: per window
+    tried, the inertial numbers that miss.
+
+    A fixed-window run is the first part of a longer one from the same packing and seed: the
+    drive, the steady test and the snapshots do not depend on the window. So the longer
+    curve's runs (folders under ``runs``, by ``job`` of ``upper["points"]``), cut after the
+    snapshots a window W holds, are the runs a user with window W gets; they are judged as
+    :func:`meets` judges a point (by the summaries of the cut runs, which ``granmix cg`` would
+    write). Their cost grows linearly with the window at a fixed I (compaction and transient do
+    not depend on it), so the wall of the curve at W is interpolated between the two measured
+    curves."""
+    w_low, w_up = lower["window"], upper["window"]
+    series = {p["I"]: (p["job"], run_measures(runs / p["job"])) for p in upper["points"]}
+
+    def snapshots(m: list, window: float) -> int:
+        return 1 + round((len(m) - 1) * window / w_up)
+
+    step = w_up / 32
+    missing = {}
+    window = w_low + step
+    while window <= w_up:
+        # The per-snapshot errors find the candidate; the summaries of the cut runs decide.
+        missing[window] = ([I for I, (job, m) in series.items()
+                            if not errors_meet(series_errors(m[:snapshots(m, window)]), args)]
+                           or [I for I, (job, m) in series.items()
+                               if not cut_meets(runs / job, snapshots(m, window), args)])
+        if not missing[window]:
+            share = (window - w_low) / (w_up - w_low)
+            return {"window": window, "grid_step": step, "between": [w_low, w_up],
+                    "wall": lower["wall"] + share * (upper["wall"] - lower["wall"]),
+                    "snapshots": {job: snapshots(m, window) for job, m in series.values()},
+                    "missing": missing}
+        window += step
+    return {"window": None, "grid_step": step, "between": [w_low, w_up], "missing": missing}
+
+
+def bracket(tries: list[dict]) -> tuple[dict, dict] | None:
+    """The curves whose windows bracket the shortest passing one: (the longest failing curve
+    below the shortest passing curve, that passing curve), or, if none passed, (the longest
+    failing curve but one, the longest); None if there is no failing curve below."""
+    passing = [t for t in tries if t["all_meet"]]
+    upper = (min(passing, key=lambda t: t["window"]) if passing
+             else max(tries, key=lambda t: t["window"]))
+    below = [t for t in tries if not t["all_meet"] and t["window"] < upper["window"]]
+    return (max(below, key=lambda t: t["window"]), upper) if below else None
 
 
 def describe(p: dict, args) -> str:
@@ -200,7 +288,7 @@ def main(argv=None) -> float:
     ap.add_argument("--target-mu", type=float, help="stderr(mu) / mu (0.02; quick 0.03)")
     ap.add_argument("--target-phi", type=float, help="stderr(phi) (0.002; quick 0.003)")
     ap.add_argument("--window", type=float, default=1.0,
-                    help="old: first window tried; new: shortest window [strain]")
+                    help="old: shortest window tried; new: shortest window [strain]")
     ap.add_argument("--old-window", type=float,
                     help="old: first window tried [strain] (32; quick 4)")
     ap.add_argument("--max-window", type=float,
@@ -209,7 +297,13 @@ def main(argv=None) -> float:
                     help="pool size of both sweeps (2, or 1 on one core)")
     ap.add_argument("--chains", type=int, help="chains of the new curve (default --workers)")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--keep", type=Path, help="run the sweeps in this new folder and keep it")
+    ap.add_argument("--refine-from", type=Path, metavar="RESULT.json",
+                    help="judge the cut windows of a finished result's old curves, whose run "
+                    "folders are under --keep (old-W/runs), and write RESULT-refined")
     args = ap.parse_args(argv)
+    if args.refine_from:
+        return refine_result(args.refine_from, args.keep)
     # The quick case's looser targets: see the module docstring.
     args.target_mu = args.target_mu or (0.03 if args.quick else 0.02)
     args.target_phi = args.target_phi or (0.003 if args.quick else 0.002)
@@ -228,7 +322,10 @@ def main(argv=None) -> float:
     print(f"# machine: {machine['cpu']}, {machine['cores']} cores, loadavg {machine['loadavg']}",
           flush=True)
     t_start = time.monotonic()
-    with tempfile.TemporaryDirectory(prefix="time_to_curve-") as tmp:
+    if args.keep:
+        args.keep.mkdir(parents=True)  # a new folder: the runs of another result stay apart
+    with (contextlib.nullcontext(args.keep) if args.keep
+          else tempfile.TemporaryDirectory(prefix="time_to_curve-")) as tmp:
         tmp = Path(tmp)
         warm_up(base, tmp, args.workers)
         new_sampling = {"window_strain": args.window, "target_mu_stderr": args.target_mu,
@@ -254,10 +351,13 @@ def main(argv=None) -> float:
             return ok
 
         shortest = shortest_passing(args.old_window, args.window, args.max_window, passes)
-    # Without a passing window the longest tried stands, as a lower bound of the old time.
-    chosen = (next(t for t in tries if t["window"] == shortest) if shortest is not None
-              else max(tries, key=lambda t: t["window"]))
-    old_wall = chosen["wall"]
+        # Without a passing window the longest tried stands, as a lower bound of the old time.
+        chosen = (next(t for t in tries if t["window"] == shortest) if shortest is not None
+                  else max(tries, key=lambda t: t["window"]))
+        pair = bracket(tries)
+        refined = (refine_window(*pair, tmp / f"old-{pair[1]['window']:g}" / "runs", args)
+                   if pair else None)
+    old_wall = refined["wall"] if refined and refined["window"] else chosen["wall"]
     speedup = old_wall / new_wall
     agree = agreement(new, chosen["points"])
     print("new against old, z = difference / combined error:")
@@ -265,21 +365,35 @@ def main(argv=None) -> float:
         print(f"  I={a['I']:<8.4g} mu z={a['z_mu']:+5.2f}  phi z={a['z_phi']:+5.2f}")
     total = time.monotonic() - t_start
     machine["loadavg_end"] = machine_info()["loadavg"]
-    lines = [f"old: window {chosen['window']:g} strain, {old_wall:.1f} s"
-             + ("" if chosen["all_meet"] else
-                f" (NOT every point meets the targets at the longest window {args.max_window:g}:"
-                " the old time is a lower bound)"),
+    lines = [old_line(chosen, refined, args),
              f"new: {new_wall:.1f} s, {sum(meets(p, args) for p in new)}/{len(new)} points meet "
              "the targets",
              f"benchmark wall time (warm-up and window search included): {total:.0f} s; "
              f"loadavg at the end {machine['loadavg_end']}"]
     print("\n".join(lines))
-    _save(args, case, points, machine, new_wall, new, tries, speedup, total, agree)
+    _save(args, case, points, machine, {"wall": new_wall, "points": new},
+          {"tries": tries, "refined": refined, "line": lines[0]}, speedup, total, agree)
     print(f"time-to-curve speedup new/old: {speedup:.2f}")
     return speedup
 
 
-def _save(args, case, points, machine, new_wall, new, tries, speedup, total, agree) -> None:
+def old_line(chosen: dict, refined: dict | None, args) -> str:
+    """The old protocol's result in one line: its window, wall time and how each was found
+    (``chosen``: the shortest passing curve, or the longest tried if none passed)."""
+    if refined is not None and refined["window"] is not None:
+        low, up = refined["between"]
+        return (f"old: window {refined['window']:g} strain, {refined['wall']:.1f} s (the runs "
+                f"of window {up:g} cut to the shortest window at which every point meets the "
+                f"targets, grid {refined['grid_step']:g}; wall interpolated between the curves "
+                f"of {low:g} and {up:g})")
+    if not chosen["all_meet"]:
+        return (f"old: window {chosen['window']:g} strain, {chosen['wall']:.1f} s (NOT every "
+                f"point meets the targets at the longest window {args.max_window:g}: the old "
+                "time is a lower bound)")
+    return f"old: window {chosen['window']:g} strain, {chosen['wall']:.1f} s"
+
+
+def _save(args, case, points, machine, new, old, speedup, total, agree) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(UTC)
     name = (f"time_to_curve-{stamp:%Y%m%d-%H%M}{'-quick' if args.quick else ''}"
@@ -289,20 +403,66 @@ def _save(args, case, points, machine, new_wall, new, tries, speedup, total, agr
            "case": case, "points": points, "machine": machine,
            "targets": {"mu_rel_stderr": args.target_mu, "phi_stderr": args.target_phi},
            "workers": args.workers, "chains": args.chains or args.workers,
-           "new": {"wall": new_wall, "points": new},
-           "old": tries, "agreement": agree, "speedup": speedup, "wall_total": total}
+           "new": new, "old": old["tries"], "old_refined": old["refined"],
+           "agreement": agree, "speedup": speedup, "wall_total": total}
     (args.out / f"{name}.json").write_text(json.dumps(doc, indent=1, default=_plain) + "\n")
     text = [f"# {doc['benchmark']} {doc['date']}: {doc['command']}", f"# {case}",
-            f"# machine: {machine}", f"new: {new_wall:.1f} s"]
-    text += [describe(p, args) for p in new]
-    for t in tries:
+            f"# machine: {machine}", f"new: {new['wall']:.1f} s"]
+    text += [describe(p, args) for p in new["points"]]
+    for t in old["tries"]:
         text.append(f"old window {t['window']:g}: {t['wall']:.1f} s")
         text += [describe(p, args) for p in t["points"]]
     text += [f"new against old at I={a['I']:.4g}: mu z={a['z_mu']:+.2f}, phi z={a['z_phi']:+.2f}"
              for a in agree]
-    text += [f"benchmark wall time: {total:.0f} s",
+    text += [old["line"], f"benchmark wall time: {total:.0f} s",
              f"time-to-curve speedup new/old: {speedup:.2f}"]
     (args.out / f"{name}.txt").write_text("\n".join(text) + "\n")
+
+
+def refine_result(result: Path, kept: Path | None) -> float:
+    """Refine the old time of a finished result (``--refine-from``) from its kept run folders;
+    write ``<result>-refined.{json,txt}``; return the refined speed-up."""
+    if kept is None:
+        sys.exit("--refine-from needs --keep DIR: the folder with the result's old-W/runs")
+    doc = json.loads(result.read_text())
+    args = argparse.Namespace(target_mu=doc["targets"]["mu_rel_stderr"],
+                              target_phi=doc["targets"]["phi_stderr"], max_window=None)
+    pair = bracket(doc["old"])
+    if pair is None:
+        sys.exit(f"{result}: no failing old curve below the one to cut")
+    lower, upper = pair
+    args.max_window = upper["window"]
+    runs = kept / f"old-{upper['window']:g}" / "runs"
+    by_target = {json.loads((job / "run.json").read_text())["target_inertial_number"]: job.name
+                 for job in runs.iterdir() if (job / "run.json").exists()}
+    # A point whose folder was not kept is judged by the two measured curves alone: it must
+    # meet the targets in both, and is then taken to meet them at every window between.
+    cut, unkept = [], []
+    for p in upper["points"]:
+        (cut if p["I"] in by_target else unkept).append({**p, "job": by_target.get(p["I"])})
+    at_lower = {p["I"]: meets(p, args) for p in lower["points"]}
+    if not all(meets(p, args) and at_lower[p["I"]] for p in unkept):
+        sys.exit(f"{runs}: no folder for a point that misses a target in a measured curve")
+    refined = refine_window(lower, {**upper, "points": cut}, runs, args)
+    speedup = (refined["wall"] if refined["window"] else upper["wall"]) / doc["new"]["wall"]
+    doc.update(old_refined=refined, speedup=speedup, refined_from=result.name,
+               judged_by_measured_curves_only=[p["I"] for p in unkept])
+    stem = result.with_suffix("")
+    Path(f"{stem}-refined.json").write_text(json.dumps(doc, indent=1, default=_plain) + "\n")
+    text = [f"# {result.name} refined: {' '.join(['benchmarks/time_to_curve.py', *sys.argv[1:]])}",
+            f"new: {doc['new']['wall']:.1f} s", old_line(upper, refined, args)]
+    text += [f"  I={p['I']:.4g}: no kept folder; meets the targets at {lower['window']:g} and "
+             f"{upper['window']:g}, taken to meet them between" for p in unkept]
+    if refined["window"]:
+        text += [f"  I={p['I']:.4g}: the first {refined['snapshots'][p['job']]} snapshots of "
+                 f"its window-{upper['window']:g} run" for p in cut]
+    text += [f"  window {w:g}: " + (", ".join(f"I={I:.4g}" for I in miss) + " miss" if miss
+                                    else "every point meets")
+             for w, miss in refined["missing"].items()]
+    text.append(f"time-to-curve speedup new/old: {speedup:.2f}")
+    Path(f"{stem}-refined.txt").write_text("\n".join(text) + "\n")
+    print("\n".join(text[1:]))
+    return speedup
 
 
 def _plain(x):
