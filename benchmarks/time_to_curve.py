@@ -2,7 +2,7 @@
 sampling to a target error plus chained state points, side by side on the same machine.
 
     .venv/bin/python benchmarks/time_to_curve.py --quick          # 3 points, ~140 grains
-    .venv/bin/python benchmarks/time_to_curve.py                  # 8 points 3e-3..0.5, ~250
+    .venv/bin/python benchmarks/time_to_curve.py                  # 8 points 3e-3..0.5: ~72 min
     .venv/bin/python benchmarks/time_to_curve.py --bidisperse     # 2-5 mm 50/50 by volume
 
 The curve: ``--points`` inertial numbers log-spaced from ``--I-min`` to ``--I-max`` in the
