@@ -107,13 +107,23 @@ def refine_window(lower: dict, upper: dict, runs: Path, args) -> dict:
     return {"window": None, "grid_step": step, "between": [w_low, w_up], "missing": missing}
 
 
+def chosen_curve(tries: list[dict]) -> dict:
+    """The old curve that stands: the shortest passing one, or, if none passed, the longest
+    tried (its time then a lower bound of the old time)."""
+    passing = [t for t in tries if t["all_meet"]]
+    return (min(passing, key=lambda t: t["window"]) if passing
+            else max(tries, key=lambda t: t["window"]))
+
+
+def old_time(chosen: dict, refined: dict | None) -> float:
+    """The old wall time [s]: the refined window's if a cut passed, else the chosen curve's."""
+    return refined["wall"] if refined and refined["window"] is not None else chosen["wall"]
+
+
 def bracket(tries: list[dict]) -> tuple[dict, dict] | None:
     """The curves whose windows bracket the shortest passing one: (the longest failing curve
-    below the shortest passing curve, that passing curve), or, if none passed, (the longest
-    failing curve but one, the longest); None if there is no failing curve below."""
-    passing = [t for t in tries if t["all_meet"]]
-    upper = (min(passing, key=lambda t: t["window"]) if passing
-             else max(tries, key=lambda t: t["window"]))
+    below the :func:`chosen_curve`, that curve); None if there is no failing curve below."""
+    upper = chosen_curve(tries)
     below = [t for t in tries if not t["all_meet"] and t["window"] < upper["window"]]
     return (max(below, key=lambda t: t["window"]), upper) if below else None
 

@@ -69,7 +69,15 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from _old_window import bracket, meets, refine_window, shortest_passing, summary_errors
+from _old_window import (
+    bracket,
+    chosen_curve,
+    meets,
+    old_time,
+    refine_window,
+    shortest_passing,
+    summary_errors,
+)
 from granmix.campaign.bench import machine_info
 from granmix.campaign.profiles import REDUCED_PROTOCOL
 from granmix.campaign.sweep import run_sweep
@@ -234,15 +242,12 @@ def main(argv=None) -> float:
                 print(describe(p, args), flush=True)
             return ok
 
-        shortest = shortest_passing(args.old_window, args.window, args.max_window, passes)
-        # Without a passing window the longest tried stands, as a lower bound of the old time.
-        chosen = (next(t for t in tries if t["window"] == shortest) if shortest is not None
-                  else max(tries, key=lambda t: t["window"]))
+        shortest_passing(args.old_window, args.window, args.max_window, passes)
+        chosen = chosen_curve(tries)
         pair = bracket(tries)
         refined = (refine_window(*pair, tmp / f"old-{pair[1]['window']:g}" / "runs", args)
                    if pair else None)
-    old_wall = refined["wall"] if refined and refined["window"] else chosen["wall"]
-    speedup = old_wall / new_wall
+    speedup = old_time(chosen, refined) / new_wall
     agree = agreement(new, chosen["points"])
     print("new against old, z = difference / combined error:")
     for a in agree:
@@ -309,13 +314,13 @@ def refine_result(result: Path, kept: Path | None) -> float:
     if kept is None:
         sys.exit("--refine-from needs --keep DIR: the folder with the result's old-W/runs")
     doc = json.loads(result.read_text())
-    args = argparse.Namespace(target_mu=doc["targets"]["mu_rel_stderr"],
-                              target_phi=doc["targets"]["phi_stderr"], max_window=None)
     pair = bracket(doc["old"])
     if pair is None:
         sys.exit(f"{result}: no failing old curve below the one to cut")
     lower, upper = pair
-    args.max_window = upper["window"]
+    args = argparse.Namespace(target_mu=doc["targets"]["mu_rel_stderr"],
+                              target_phi=doc["targets"]["phi_stderr"],
+                              max_window=upper["window"])
     runs = kept / f"old-{upper['window']:g}" / "runs"
     by_target = {json.loads((job / "run.json").read_text())["target_inertial_number"]: job.name
                  for job in runs.iterdir() if (job / "run.json").exists()}
@@ -328,7 +333,7 @@ def refine_result(result: Path, kept: Path | None) -> float:
     if not all(meets(p, args) and at_lower[p["I"]] for p in unkept):
         sys.exit(f"{runs}: no folder for a point that misses a target in a measured curve")
     refined = refine_window(lower, {**upper, "points": cut}, runs, args)
-    speedup = (refined["wall"] if refined["window"] else upper["wall"]) / doc["new"]["wall"]
+    speedup = old_time(upper, refined) / doc["new"]["wall"]
     doc.update(old_refined=refined, speedup=speedup, refined_from=result.name,
                judged_by_measured_curves_only=[p["I"] for p in unkept])
     stem = result.with_suffix("")
