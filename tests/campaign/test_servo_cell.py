@@ -36,7 +36,9 @@ SEEDS = (1, 2, 3)
 # 2 D43 kernel). One trajectory is one draw of that scatter, and another processor draws
 # another: the criteria judge the mean of three seeds (sd of the mean 0.4 % for the plate,
 # 0.04 / 0.17 for the ratios), each seed only against gross failure.
-PLATE_TOLERANCE = {"high": 0.01, "low": 0.02}  # |mean error|: the criterion; 30 t_p at 0.1
+# At 0.1 one 30 t_p window scatters by ~0.9 % from the plate's momentum alone, M_s dv / (P A T)
+# (docs/servo.md, "the error of one window, term by term"), so the mean of three by ~0.5 %.
+PLATE_TOLERANCE = {"high": 0.01, "low": 0.02}  # |mean error|: the criterion
 PLATE_SEED_TOLERANCE = 0.03  # any one seed: ~4 sd
 SYMMETRY_TOLERANCE = {"high": 0.1, "low": 0.4}  # |mean ratio - 1|: ~2.5 sd of the mean
 
