@@ -13,7 +13,7 @@ import os
 import signal
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import pytest
 
@@ -22,6 +22,7 @@ from granmix.campaign.interrupt import SweepInterrupted
 from granmix.campaign.run.checkpoint import checkpoint_paths
 from granmix.campaign.sweep import plan, run_sweep
 from granmix.config.sweep import SweepConfig
+from granmix.core.errors import GranmixError
 
 BOX = {
     "seed": 3,
@@ -102,6 +103,28 @@ def test_two_chains_run_side_by_side(tmp_path, monkeypatch):
     assert sizes == [2]
     _check_chain(s, out, table)
     assert list(s.chain_starts().values()).count(None) == 2
+    assert "chain steps of up to" not in (out / "sweep.log").read_text()  # 0.5 -> 0.3: 1.7x
+
+
+class _RefusingExecutor:
+    """Fails every job at once: a sweep's start-up without any DEM."""
+
+    def submit(self, fn, *args, **kwargs):
+        future = Future()
+        future.set_exception(RuntimeError("not run in this test"))
+        return future
+
+    def shutdown(self, *args, **kwargs):
+        pass
+
+
+def test_a_chain_that_steps_far_down_says_so_before_its_first_job(tmp_path):
+    with pytest.raises(GranmixError, match="not run in this test"):
+        run_sweep(sweep([0.5, 0.05], True), tmp_path, executor=_RefusingExecutor(), quiet=True)
+    log = (tmp_path / "sweep.log").read_text().splitlines()
+    note = next(k for k, line in enumerate(log) if "chain steps of up to 10.0x" in line)
+    assert "(I 0.5 -> 0.05)" in log[note]
+    assert note < next(k for k, line in enumerate(log) if " start I0.5_" in line)
 
 
 @pytest.mark.slow

@@ -144,6 +144,30 @@ def test_chains_deal_the_points_in_turn_from_the_highest_down():
     assert list(one.chain_starts().values()).count(None) == 1
 
 
+def test_a_chain_that_steps_far_down_gets_a_note_naming_its_widest_step():
+    """8 points from 3e-3 to 0.5 in two chains step by 4.3x (measured: fine); 6 points in two
+    chains by 7.7x, and the lowest such step is named, 0.0232 -> 0.003 (measured there: an
+    over-compacted start that sampled 30 strain where an independent run needed 4)."""
+    def spec(num, chains, chain=True, key="log_range"):
+        sweep = {"log_range": {"start": 0.003, "stop": 0.5, "num": num}, "chain": chain,
+                 "chains": chains}
+        if key == "top_speeds":
+            sweep = {"top_speeds": [2.0, 0.1, 1.0], "chain": True}
+        return SweepConfig.from_dict({"sweep": sweep, "state": {}}).sweep
+
+    eight = spec(8, 2)
+    high, low = eight.widest_chain_step()
+    assert high / low == pytest.approx((0.5 / 0.003) ** (2 / 7)) and high / low < 5
+    assert eight.chain_step_note() is None and spec(6, 1).chain_step_note() is None
+    note = spec(6, 2).chain_step_note()
+    assert note.startswith("chain steps of up to 7.7x between neighbours (I 0.02322 -> 0.003)")
+    assert "docs/protocol.md#chained-sweeps" in note and note.count("\n") == 0
+    assert spec(6, 1, chain=False).widest_chain_step() is None
+    assert spec(6, 1, chain=False).chain_step_note() is None
+    assert spec(3, 1, key="top_speeds").chain_step_note().startswith(
+        "chain steps of up to 10.0x between neighbours (V 1 -> 0.1)")
+
+
 @pytest.mark.parametrize("data, problem", [
     ({"sweep": {"inertial_numbers": [0.1], "chain": True}}, "needs at least 2 state points"),
     ({"sweep": {"inertial_numbers": [0.1, 0.2], "chain": True},

@@ -177,6 +177,8 @@ def run_sweep(sweep: SweepConfig, out_dir, *, workers: int | None = None,
         for name in stale:
             progress.note(f"stale: {RUNS}/{name} is no point of this sweep (left as it is, "
                           "not in the results)")
+        if todo and (wide := sweep.sweep.chain_step_note()):
+            progress.note(wide)
         if todo:
             compile_notice(out_dir / "sweep.log", quiet=quiet)
         own = executor is None and bool(todo)

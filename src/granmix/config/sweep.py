@@ -36,6 +36,14 @@ class LogRange(BaseModel):
     num: int = Field(ge=1, le=1000, description="number of values")
 
 
+#: Widest ratio of drives between neighbours of a chain that the sweep accepts without a note.
+#: Measured (docs/protocol.md#chained-sweeps): steps of 2.5x and 4.3x down relaxed within the
+#: steady-state test and agreed with independent runs; steps of 6.5x (a 2-5 mm mixture, I = 0.196
+#: -> 0.03: mu drifted for 32 strain) and 7.7-8x (one size: over-compaction, 30 strain instead
+#: of 4; mu 4 % high) did not.
+WIDE_CHAIN_STEP = 5.0
+
+
 class SweepSpec(BaseModel):
     """The state points of a sweep: inertial numbers or top-plate speeds."""
 
@@ -103,6 +111,29 @@ class SweepSpec(BaseModel):
         _, values = self.drive()
         order = sorted(range(len(values)), key=lambda k: -values[k])
         return [order[c::self.chains] for c in range(min(self.chains, len(order)))]
+
+    def widest_chain_step(self) -> tuple[float, float] | None:
+        """(higher, lower) drive of the widest step between neighbours of a chain, by ratio
+        (of steps as wide to 0.1 %, the lowest: low drives relax slowest); None without
+        ``chain`` or without a step."""
+        if not self.chain:
+            return None
+        _, values = self.drive()
+        steps = [(values[a], values[b]) for group in self.chain_groups()
+                 for a, b in zip(group[:-1], group[1:], strict=True)]
+        return max(steps, key=lambda hl: (round(hl[0] / hl[1], 3), -hl[1]), default=None)
+
+    def chain_step_note(self) -> str | None:
+        """One line for the sweep's log when a chain steps down by more than WIDE_CHAIN_STEP."""
+        step = self.widest_chain_step()
+        if step is None or step[0] / step[1] <= WIDE_CHAIN_STEP:
+            return None
+        key, _ = self.drive()
+        name = "I" if key == "inertial_number" else "V"
+        return (f"chain steps of up to {step[0] / step[1]:.1f}x between neighbours ({name} "
+                f"{step[0]:.4g} -> {step[1]:.4g}): a chained start that far below its neighbour "
+                f"can relax over tens of strain; fewer chains or closer points keep the steps "
+                f"under {WIDE_CHAIN_STEP:g}x (docs/protocol.md#chained-sweeps)")
 
     def replica_counts(self, n_points: int) -> list[int]:
         """Realisations of each of the ``n_points`` state points, in their order."""
