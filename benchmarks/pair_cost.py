@@ -36,12 +36,11 @@ from numba import njit
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from _poly_shear import make_poly_simulation  # noqa: E402
-from granmix.campaign.bench import ShearLE, make_simulation  # noqa: E402
+from granmix.campaign.bench import ShearLE  # noqa: E402
 from granmix.engine.forces import pair_forces  # noqa: E402
 from granmix.engine.images import IMAGE_MASK, update_image_shifts  # noqa: E402
 from granmix.setup.lammps_data import read_lammps_data  # noqa: E402
-from vs_lammps import POLY, SKIN_D, state_file  # noqa: E402
+from vs_lammps import case_simulation, state_file  # noqa: E402
 
 
 @njit
@@ -118,10 +117,7 @@ def main(argv=None) -> list[dict]:
     for case in ("4000", "poly"):
         data = read_lammps_data(state_file(case, mono, HERE))
         for threads in args.threads:
-            if case == "poly":
-                sim = make_poly_simulation(data, POLY, threads=threads)
-            else:
-                sim = make_simulation(data, mono, threads=threads, skin=SKIN_D * mono.diameter)
+            sim, _ = case_simulation(case, data, mono, threads)
             sim.run(500)
             numba.set_num_threads(threads)  # as Simulation.run does around its steps
             row = {"case": case, "threads": threads,

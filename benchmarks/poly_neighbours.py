@@ -33,10 +33,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from _poly_shear import make_poly_simulation  # noqa: E402
-from granmix.campaign.bench import ShearLE, make_simulation  # noqa: E402
+from granmix.campaign.bench import ShearLE  # noqa: E402
 from granmix.setup.lammps_data import read_lammps_data  # noqa: E402
-from vs_lammps import POLY, SKIN_D, state_file  # noqa: E402
+from vs_lammps import case_simulation, state_file  # noqa: E402
 
 
 def cell_counts(pos: np.ndarray, length: np.ndarray, width: float) -> np.ndarray:
@@ -111,11 +110,7 @@ def main(argv=None) -> list[dict]:
     rows = []
     for case in ("4000", "poly"):
         data = read_lammps_data(state_file(case, mono, HERE))
-        if case == "poly":
-            sim, skin = make_poly_simulation(data, POLY, threads=1), POLY.skin
-        else:
-            skin = SKIN_D * mono.diameter
-            sim = make_simulation(data, mono, threads=1, skin=skin)
+        sim, skin = case_simulation(case, data, mono, threads=1)
         sim.run(200)  # compiled, lists built
         t = build_time(sim, args.builds)
         row = {"case": case, "n": len(data), "build_ms": 1e3 * t,

@@ -60,6 +60,7 @@ from granmix.campaign.bench import (  # noqa: E402
     contact_number,
     load_state,
     machine_info,
+    make_simulation,
     results_table,
     shared_state_path,
     time_engine,
@@ -137,6 +138,14 @@ def time_lammps(path: Path, problem: ShearLE, *, ranks: int, steps: int, repeats
         last = res["runs"][-1]
         out.update(P_mean=last["Pmean"], Z_mean=last["Zmean"], sample_steps=last["steps"])
     return out
+
+
+def case_simulation(case: str, data, problem: ShearLE, threads: int):
+    """(granmix Simulation of a case's state ``data``, its Verlet skin [m]), as timed here."""
+    if case == "poly":
+        return make_poly_simulation(data, POLY, threads=threads), POLY.skin
+    skin = SKIN_D * problem.diameter
+    return make_simulation(data, problem, threads=threads, skin=skin), skin
 
 
 def time_case(case: str, path: Path, data, problem: ShearLE, *, cores: int, tmp: Path,
