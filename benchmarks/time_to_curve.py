@@ -42,8 +42,9 @@ old: what a user does today: independent runs from fresh packings, every point w
   finished result from them.
 new: one chained sweep (``[sweep] chain = true``, docs/protocol.md#chained-sweeps) that
   samples to the targets (``target_mu_stderr`` / ``target_phi_stderr``, at least ``--window``,
-  at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers
-  (``--chains`` K: K chains instead).
+  at most ``--max-window`` strain), as W chains (``[sweep] chains``) on W workers, or fewer
+  where W chains would step down by more than the sweep's ``WIDE_CHAIN_STEP`` (5x) between
+  neighbours (``--chains`` K: K chains instead).
 
 Both run as ``granmix sweep`` does, on a local pool of ``--workers`` = W processes (default 2;
 the old curve's independent points and the new curve's W chains share the W workers alike; the
@@ -81,7 +82,7 @@ from _old_window import (
 from granmix.campaign.bench import machine_info
 from granmix.campaign.profiles import REDUCED_PROTOCOL
 from granmix.campaign.sweep import run_sweep
-from granmix.config.sweep import SweepConfig
+from granmix.config.sweep import WIDE_CHAIN_STEP, SweepConfig, SweepSpec
 
 RESULTS = Path(__file__).resolve().parent / "results"
 MONO = [{"diameter_mm": 5.0, "density": 1050.0, "friction": 0.53, "restitution": 0.6,
@@ -96,6 +97,16 @@ def base_config(args, box: float) -> dict:
             "cell": {"kind": "lees_edwards", "length_x": box, "length_z": box,
                      "bed_height": box},
             "state": {"pressure": 2000.0}, "protocol": dict(REDUCED_PROTOCOL)}
+
+
+def default_chains(points: list[float], workers: int) -> int:
+    """The most chains, at most ``workers``, whose steps between neighbours stay within
+    WIDE_CHAIN_STEP (a chained start far below its neighbour relaxes slowly)."""
+    for chains in range(min(workers, len(points)), 1, -1):
+        step = SweepSpec(inertial_numbers=points, chain=True, chains=chains).widest_chain_step()
+        if step is None or step[0] / step[1] <= WIDE_CHAIN_STEP:  # None: one point a chain
+            return chains
+    return 1
 
 
 def sweep_of(base: dict, points: list[float], sampling: dict, chains: int = 0) -> SweepConfig:
@@ -183,7 +194,8 @@ def main(argv=None) -> float:
                     help="longest window [strain] (64; quick 8)")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                     help="pool size of both sweeps (2, or 1 on one core)")
-    ap.add_argument("--chains", type=int, help="chains of the new curve (default --workers)")
+    ap.add_argument("--chains", type=int, help="chains of the new curve (default --workers, "
+                    "fewer where their steps would exceed 5x)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--keep", type=Path, help="run the sweeps in this new folder and keep it")
     ap.add_argument("--refine-from", type=Path, metavar="RESULT.json",
@@ -205,12 +217,13 @@ def main(argv=None) -> float:
     I_min = args.I_min or (0.15 if args.quick else 3e-3)
     box = args.box or (5.0 if args.quick else 7.0 if args.bidisperse else 6.0)
     points = [float(I_min * (args.I_max / I_min) ** (k / max(n - 1, 1))) for k in range(n)]
+    args.chains = args.chains or default_chains(points, args.workers)
     base = base_config(args, box)
     machine = machine_info()
     case = f"{'bidisperse 2-5 mm' if args.bidisperse else 'monodisperse 5 mm'}, box {box:g} D43"
     print(f"# time to curve: {case}, I = {', '.join(f'{p:.3g}' for p in points)}; targets "
           f"mu {100 * args.target_mu:g} %, phi {args.target_phi:g}; workers {args.workers}, "
-          f"new chains {args.chains or args.workers}")
+          f"new chains {args.chains}")
     print(f"# machine: {machine['cpu']}, {machine['cores']} cores, loadavg {machine['loadavg']}",
           flush=True)
     t_start = time.monotonic()
@@ -224,7 +237,7 @@ def main(argv=None) -> float:
                         "target_phi_stderr": args.target_phi,
                         "max_window_strain": args.max_window}
         new_wall, new = timed_sweep(sweep_of(base, points, new_sampling,
-                                             args.chains or args.workers),
+                                             args.chains),
                                     tmp / "new", args.workers)
         print(f"new (chained, sampling to target): {new_wall:.1f} s")
         for p in new:
@@ -291,7 +304,7 @@ def _save(args, case, points, machine, new, old, speedup, total, agree) -> None:
            "command": " ".join(["benchmarks/time_to_curve.py", *sys.argv[1:]]),
            "case": case, "points": points, "machine": machine,
            "targets": {"mu_rel_stderr": args.target_mu, "phi_stderr": args.target_phi},
-           "workers": args.workers, "chains": args.chains or args.workers,
+           "workers": args.workers, "chains": args.chains,
            "new": new, "old": old["tries"], "old_refined": old["refined"],
            "agreement": agree, "speedup": speedup, "wall_total": total}
     (args.out / f"{name}.json").write_text(json.dumps(doc, indent=1, default=_plain) + "\n")
