@@ -26,15 +26,18 @@ from granmix.config.sweep import load_sweep_config
 from .test_checkpoint_resume import assert_same_snapshots
 
 SWEEP = {
-    "sweep": {"inertial_numbers": [0.05, 0.08], "label": "interrupt"},
+    "sweep": {"inertial_numbers": [0.02, 0.03], "label": "interrupt"},
     "seed": 3,
     "cell": {"kind": "lees_edwards", "length_x": 5.0, "length_z": 5.0, "bed_height": 5.0},
     "state": {"pressure": 2000.0},
     "protocol": {"compaction_time": 4.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
                  "steady_rel_tol": 0.5, "max_transient_strain": 0.3},
     "sampling": {"interval_strain": 0.05, "window_strain": 0.2},
-    # Low I: a job takes >~1e5 steps (seconds on an idle core), so a resumed job is still
-    # running when the test has seen its next checkpoint and sends the next signal.
+    # Low I: a job takes ~3e5 steps (about 3 s on an idle core of the 2-core AMD EPYC), so
+    # both jobs still run together after the two workers' start-up skew, and a resumed job is
+    # still running when the test has seen its next checkpoint and sends the next signal. At
+    # I = 0.05 and 0.08 (1.1-1.9 s a job) a loaded CI machine once finished both before the
+    # test saw them checkpoint at the same time.
     "checkpoint": {"every_steps": 2000},
 }
 TIMING = list(TIMING_COLUMNS)  # wall-clock: the only columns allowed to differ
@@ -191,13 +194,14 @@ def test_editing_the_list_reruns_only_new_points_and_reports_stale_folders(
         return SweepConfig.from_dict(doc)
 
     # a point inserted in front, the others reordered: only the new one is to run
-    status = {p.name: s for p, _, s in plan(edited(sweep={"inertial_numbers": [0.06, 0.08, 0.05]}),
-                                            out)}
+    low, high = SWEEP["sweep"]["inertial_numbers"]
+    status = {p.name: s for p, _, s in plan(edited(sweep={"inertial_numbers": [
+        0.5 * (low + high), high, low]}), out)}
     assert sorted(status.values()) == ["complete", "complete", "missing"]
     # another checkpoint cadence computes the same: nothing to run
     assert {s for _, _, s in plan(edited(checkpoint={"every_steps": 5000}), out)} == \
         {"complete"}
-    table = run_sweep(edited(sweep={"inertial_numbers": [0.08, 0.05]}), out, workers=2)
+    table = run_sweep(edited(sweep={"inertial_numbers": [high, low]}), out, workers=2)
     err = capsys.readouterr().err
     assert f"stale: runs/{stale.name} is no point of this sweep" in err
     assert json.loads((out / "sweep_status.json").read_text())["stale"] == [stale.name]
