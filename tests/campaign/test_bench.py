@@ -165,6 +165,10 @@ def test_run_bench_reports_rates_z_and_memory(tmp_path, tiny_state):
     assert res["rate"] == pytest.approx(250 * 20 / min(res["wall_s"]))
     assert res["Z"] == pytest.approx(res["Z_engine"], abs=1e-12)
     assert 0 < res["bytes_per_particle"] < 1e5
+    # the kernel split came back (it returns {} if the engine's internals changed), and the
+    # force kernel alone costs more than the integrator alone (a few hundred pairs vs 250 rows)
+    assert res["forces_s_per_step"] > res["integrate_s_per_step"] > 0
+    assert 0 < res["forces_fraction"] <= 1
     assert out["machine"]["cores"] >= 1 and out["problem"]["k_n"] == ShearLE().k_n
     text = io.StringIO()
     Console(file=text, width=200).print(results_table(out["results"]))

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from granmix.campaign.bench.problem import (
     ShearLE,
@@ -15,6 +16,8 @@ from granmix.campaign.bench.problem import (
     make_simulation,
 )
 from granmix.core import InputError
+from granmix.engine.integrate import integrate
+from granmix.engine.loop import forces_now
 from granmix.setup.lammps_data import LammpsData
 
 
@@ -41,36 +44,45 @@ def array_bytes(obj, _seen=None) -> int:
 
 def kernel_split(sim, steps: int = 500, blocks: int = 5) -> dict[str, float]:
     """Seconds per step of the force kernel and of the integrator, each timed alone on a copy
-    of ``sim``, fastest of ``blocks`` blocks of ``steps // blocks`` calls (engine internals:
-    returns {} if they changed)."""
+    of ``sim``, fastest of ``blocks`` blocks of ``steps // blocks`` calls made from compiled
+    code, as the run loop makes them (a call from Python would add the unboxing of every
+    bundle array, ~10 us). Engine internals: returns {} if they changed."""
     import time
 
-    def fastest(call) -> float:
-        call()
+    def fastest(repeat) -> float:
+        repeat(1)  # compiled, caches warm
         per = max(1, steps // blocks)
         best = math.inf
         for _ in range(blocks):
             t0 = time.perf_counter()
-            for _ in range(per):
-                call()
+            repeat(per)
             best = min(best, (time.perf_counter() - t0) / per)
         return best
 
     try:
-        from granmix.engine.integrate import integrate
-        from granmix.engine.loop import forces_now
-
         copy = type(sim).from_state(sim.export_state(), _copy_boundary(sim.boundary), sim.law,
                                     threads=sim.threads)
         b = copy.bundles()
         dt = b.settings.dt
-        t_force = fastest(lambda: forces_now(dt, b.box, b.grains, b.pairs, b.law, b.walls,
-                                             b.chunks))
-        t_int = fastest(lambda: integrate(True, 1.0, True, dt, b.settings.gravity, b.box,
-                                          b.grains, b.chunks))
+        t_force = fastest(lambda n: _repeat_forces(n, dt, b.box, b.grains, b.pairs, b.law,
+                                                   b.walls, b.chunks))
+        t_int = fastest(lambda n: _repeat_integrate(n, dt, b.settings.gravity, b.box, b.grains,
+                                                    b.chunks))
     except Exception:  # noqa: BLE001 - a diagnostic only; the benchmark goes on without it
         return {}
     return {"forces_s_per_step": t_force, "integrate_s_per_step": t_int}
+
+
+@njit(cache=True)
+def _repeat_forces(n, dt, box, grains, pairs, law, walls, chunks):
+    for _ in range(n):
+        forces_now(dt, box, grains, pairs, law, walls, chunks)
+
+
+@njit(cache=True)
+def _repeat_integrate(n, dt, gravity, box, grains, chunks):
+    for _ in range(n):
+        integrate(True, 1.0, True, dt, gravity, box, grains, chunks)
 
 
 def _copy_boundary(boundary):
