@@ -114,8 +114,8 @@ class SweepSpec(BaseModel):
 
     def widest_chain_step(self) -> tuple[float, float] | None:
         """(higher, lower) drive of the widest step between neighbours of a chain, by ratio
-        (of steps as wide to 0.1 %, the lowest: low drives relax slowest); None without
-        ``chain`` or without a step."""
+        (of steps whose ratios agree to three decimals, the lowest: low drives relax slowest);
+        None without ``chain`` or without a step."""
         if not self.chain:
             return None
         _, values = self.drive()
