@@ -43,18 +43,27 @@ PLATE_SEED_TOLERANCE = 0.03  # any one seed: ~4 sd
 SYMMETRY_TOLERANCE = {"high": 0.1, "low": 0.4}  # |mean ratio - 1|: ~2.5 sd of the mean
 
 
+# A bed that stays steady at I = 0.1 over a long window (docs/servo.md, "the error of one
+# window, term by term"): 4 and 5 mm grains, 50/50 by volume, which neither compact nor order
+# there as one size does.
+STEADY_BED = {"phase": [{"diameter_mm": 4.0, "fraction": 0.5},
+                        {"diameter_mm": 5.0, "fraction": 0.5}]}
+
+
 def config(I: float, transient: float, window: float, steady_window: float,
-           seed: int) -> RunConfig:
+           seed: int, mixture: dict | None = None) -> RunConfig:
     return RunConfig.model_validate({
         "seed": seed, "cell": CELL, "state": {"pressure": 2000.0, "inertial_number": I},
         "protocol": {"compaction_time": 20.0, "ramp_strain": 0.2,
                      "steady_window_strain": steady_window, "max_transient_strain": transient},
-        "sampling": {"interval_strain": window / 20, "window_strain": window}})
+        "sampling": {"interval_strain": window / 20, "window_strain": window},
+        **({"mixture": mixture} if mixture else {})})
 
 
-def measure(case: str, seed: int, folder) -> dict:
-    """Run a case, coarse-grain it; the plate stress error and the halves' rate ratio."""
-    info = run_experiment(config(*CASES[case], seed), folder, threads=1, quiet=True,
+def measure(case: str, seed: int, folder, cfg: RunConfig | None = None) -> dict:
+    """Run a case (or ``cfg``), coarse-grain it; the plate stress error and the halves' rate
+    ratio."""
+    info = run_experiment(cfg or config(*CASES[case], seed), folder, threads=1, quiet=True,
                           handle_signals=False)
     coarse_grain_run(folder)
     ds = xr.open_dataset(folder / "profiles.nc")
@@ -95,3 +104,17 @@ def test_bulk_shear_rate_is_the_same_in_both_halves(case):
     at I = 0.5, 1.69 at 0.1). Tolerances: 2.5 sd of the mean of three (measured scatter above)."""
     name, results = case
     assert abs(np.mean([r["rate_ratio"] for r in results]) - 1.0) < SYMMETRY_TOLERANCE[name]
+
+
+@pytest.mark.slow
+def test_servo_holds_the_plate_stress_to_one_percent_at_low_I_in_a_steady_bed(tmp_path):
+    """The low case's 1 %: over 12 strain (120 t_p) the plate's momentum term falls to ~0.2 %
+    of P, and a bed that stays steady carries no slow-damper drag. Measured (AMD EPYC, seeds
+    1-6): -0.30, -0.12, +0.06, -0.17, -0.28, -0.25 % (mean -0.18, sd 0.13 %; ~20 s a run).
+    Criterion: the mean of three seeds and each seed within 1 % (>= 5 sd of one seed)."""
+    I, transient, _, steady_window = CASES["low"]
+    errors = [measure("low", seed, tmp_path / f"s{seed}",
+                      config(I, transient, 12.0, steady_window, seed, STEADY_BED))["plate_error"]
+              for seed in SEEDS]
+    assert abs(np.mean(errors)) < 0.01
+    assert max(abs(e) for e in errors) < 0.01
