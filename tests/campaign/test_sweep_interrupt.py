@@ -33,11 +33,11 @@ SWEEP = {
     "protocol": {"compaction_time": 4.0, "ramp_strain": 0.1, "steady_window_strain": 0.3,
                  "steady_rel_tol": 0.5, "max_transient_strain": 0.3},
     "sampling": {"interval_strain": 0.05, "window_strain": 0.2},
-    # Low I: a job takes ~3e5 steps (about 3 s on an idle core of the 2-core AMD EPYC), so
-    # both jobs still run together after the two workers' start-up skew, and a resumed job is
-    # still running when the test has seen its next checkpoint and sends the next signal. At
-    # I = 0.05 and 0.08 (1.1-1.9 s a job) a loaded CI machine once finished both before the
-    # test saw them checkpoint at the same time.
+    # Low I: a job takes 2.5x the steps of one at I = 0.05-0.08 (about 3 s on an idle core of
+    # the 2-core AMD EPYC), so both jobs still run together after the two workers' start-up
+    # skew, and a resumed job is still running when the test has seen its next checkpoint and
+    # sends the next signal. At I = 0.05 and 0.08 (1.1-1.9 s a job) a loaded CI machine once
+    # finished both before the test saw them checkpoint at the same time.
     "checkpoint": {"every_steps": 2000},
 }
 TIMING = list(TIMING_COLUMNS)  # wall-clock: the only columns allowed to differ
