@@ -26,10 +26,15 @@ multi`` + ``comm_modify mode multi`` (``_poly_shear``); state
 are averaged over an untimed run after the timed ones, in both engines.
 
 Rates are N x steps / wall of the fastest of ``--repeats`` timed runs (the machine is shared:
-slower repeats are other people's load). Z is counted the same way for both engines from the
-final state (``granmix.campaign.bench.contact_number``). The polydisperse ratios come just
-before the last line, as ``ratio granmix/lammps poly cores=1: <float>`` (and cores=2). The last
-line reads ``ratio granmix/lammps N=4000 cores=2: <float>``.
+slower repeats are other people's load). Each 2-core row records the one-way core-to-core
+latency just before and after it (``core_to_core=before/after ns``, ``core_latency.py``): on a
+cloud VM the host may run the two vCPUs on one last-level cache or on two, and granmix's
+2-thread rate follows that (benchmarks/results/SUMMARY.md). Z is counted the same way for
+both engines from the final state (``granmix.campaign.bench.contact_number``). After the
+headline ratios (each engine's best round) comes one line per 2-core round, its own ratio beside
+its latencies. The polydisperse ratios come just before the last line, as ``ratio
+granmix/lammps poly cores=1: <float>`` (and cores=2). The last line reads ``ratio
+granmix/lammps N=4000 cores=2: <float>``.
 """
 
 from __future__ import annotations
@@ -55,6 +60,7 @@ from _poly_shear import (  # noqa: E402
     poly_state,
     sample_granmix,
 )
+from core_latency import one_way_latency_ns  # noqa: E402
 from granmix.campaign.bench import (  # noqa: E402
     ShearLE,
     contact_number,
@@ -150,16 +156,27 @@ def case_simulation(case: str, data, problem: ShearLE, threads: int):
 
 def time_case(case: str, path: Path, data, problem: ShearLE, *, cores: int, tmp: Path,
               timing: dict) -> tuple[dict, dict]:
-    """(granmix, LAMMPS) results of one case on ``cores`` threads / MPI ranks."""
+    """(granmix, LAMMPS) results of one case on ``cores`` threads / MPI ranks. On two or more
+    cores each result also carries ``core_to_core_ns``, the one-way core-to-core latency
+    measured just before and just after it (core_latency.py: on a cloud VM it says whether the
+    host ran the two vCPUs on one last-level cache)."""
+    probe = one_way_latency_ns if cores >= 2 else (lambda: None)
+    before = probe()
     if case != "poly":
         g = time_engine(data, problem, threads=cores, skin=SKIN_D * problem.diameter, **timing)
-        return g, time_lammps(path, problem, ranks=cores, tmp=tmp, **timing)
-    g = time_engine(data, POLY, threads=cores, skin=POLY.skin, make=make_poly_simulation,
-                    **timing)
-    g.update(sample_granmix(data, POLY, steps=POLY_SAMPLE_STEPS))
-    lmp = time_lammps(path, problem, ranks=cores, tmp=tmp,
-                      commands=lammps_commands(POLY, path, newton=POLY_NEWTON),
-                      sample=lammps_sample_run(POLY_SAMPLE_STEPS), **timing)
+        between = probe()
+        lmp = time_lammps(path, problem, ranks=cores, tmp=tmp, **timing)
+    else:
+        g = time_engine(data, POLY, threads=cores, skin=POLY.skin, make=make_poly_simulation,
+                        **timing)
+        g.update(sample_granmix(data, POLY, steps=POLY_SAMPLE_STEPS))
+        between = probe()
+        lmp = time_lammps(path, problem, ranks=cores, tmp=tmp,
+                          commands=lammps_commands(POLY, path, newton=POLY_NEWTON),
+                          sample=lammps_sample_run(POLY_SAMPLE_STEPS), **timing)
+    if cores >= 2:
+        g["core_to_core_ns"] = [before, between]
+        lmp["core_to_core_ns"] = [between, probe()]
     return g, lmp
 
 
@@ -226,6 +243,8 @@ def main(argv=None) -> float:
     for (case, cores), ratio in sorted(ratios.items()):
         print(f"ratio granmix/lammps case={case} cores={cores}: {ratio:.3f}")
     print(f"# load average at the end: {machine['loadavg_end']}")
+    for line in _round_ratios(results):
+        print(line)
     if "poly" in cases:
         for line in _poly_summary(results, ratios):
             print(line)
@@ -246,6 +265,9 @@ def _line(r: dict) -> str:
         extra += f" nbuilds={r['neighbor_builds']}"
     if "P_mean" in r:
         extra += f" P_contact={r['P_mean']:.1f}Pa Z_mean={r['Z_mean']:.3f}"
+    if "core_to_core_ns" in r:
+        extra += " core_to_core=" + "/".join("-" if ns is None else f"{ns:.0f}"
+                                             for ns in r["core_to_core_ns"]) + "ns"
     return (f"{r['engine']:<10} case={r['case']:<5} N={r['n']:<6} cores={r['cores']} "
             f"round={r.get('round', 0)} "
             f"rate={r['rate']:.3e} particle-steps/s Z={r['Z']:.2f} {extra}")
@@ -264,6 +286,25 @@ def _poly_summary(results: list[dict], ratios: dict) -> list[str]:
                          f"(mean of {len(rows)} sampling runs of {rows[0]['sample_steps']} steps)")
     return lines + [f"ratio granmix/lammps poly cores={cores}: "
                     f"{ratios.get(('poly', cores), float('nan')):.3f}" for cores in (1, 2)]
+
+
+def _round_ratios(results: list[dict]) -> list[str]:
+    """One line per 2-core round: its own granmix/LAMMPS ratio beside the core-to-core latencies
+    around each engine's row, so that a ratio of two rows timed with the vCPUs on one cache is
+    not mistaken for one of rows timed across two (the headline ratios take each engine's best
+    round, whatever its latency)."""
+    rows = {(r["engine"], r["case"], r["round"]): r for r in results
+            if r["cores"] >= 2 and "core_to_core_ns" in r}
+    lines = []
+    for (engine, case, rnd), g in rows.items():
+        lmp = rows.get(("lammps", case, rnd))
+        if engine != "granmix" or lmp is None:
+            continue
+        ns = "/".join("-" if v is None else f"{v:.0f}"
+                      for v in g["core_to_core_ns"] + lmp["core_to_core_ns"][1:])
+        lines.append(f"# 2 cores case={case} round={rnd}: granmix/lammps "
+                     f"{g['rate'] / lmp['rate']:.3f} (core-to-core {ns} ns before/between/after)")
+    return lines
 
 
 def _ratios(results: list[dict]) -> dict:
@@ -297,7 +338,8 @@ def _save(out: Path, quick: bool, problem, machine, version, results, ratios):
     lines = [f"# {doc['benchmark']} {doc['date']} {version}",
              f"# machine: {machine}"] + [_line(r) for r in results] + [
         f"ratio granmix/lammps case={c} cores={k}: {v:.3f}" for (c, k), v in
-        sorted(ratios.items())] + [f"# load average at the end: {machine['loadavg_end']}"]
+        sorted(ratios.items())] + [f"# load average at the end: {machine['loadavg_end']}"] + (
+        _round_ratios(results))
     (out / f"{name}.txt").write_text("\n".join(lines) + "\n")
 
 
