@@ -60,7 +60,6 @@ from _poly_shear import (  # noqa: E402
     poly_state,
     sample_granmix,
 )
-from core_latency import one_way_latency_ns  # noqa: E402
 from granmix.campaign.bench import (  # noqa: E402
     ShearLE,
     contact_number,
@@ -71,6 +70,7 @@ from granmix.campaign.bench import (  # noqa: E402
     shared_state_path,
     time_engine,
 )
+from granmix.campaign.bench.latency import one_way_latency_ns  # noqa: E402
 from granmix.setup.lammps_data import read_lammps_data, write_lammps_data  # noqa: E402
 
 DATA = HERE / "data"
@@ -158,25 +158,22 @@ def time_case(case: str, path: Path, data, problem: ShearLE, *, cores: int, tmp:
               timing: dict) -> tuple[dict, dict]:
     """(granmix, LAMMPS) results of one case on ``cores`` threads / MPI ranks. On two or more
     cores each result also carries ``core_to_core_ns``, the one-way core-to-core latency
-    measured just before and just after it (core_latency.py: on a cloud VM it says whether the
-    host ran the two vCPUs on one last-level cache)."""
-    probe = one_way_latency_ns if cores >= 2 else (lambda: None)
-    before = probe()
+    measured just before and just after it (``granmix.campaign.bench.latency``: on a cloud VM
+    it says whether the host ran the two vCPUs on one last-level cache)."""
     if case != "poly":
         g = time_engine(data, problem, threads=cores, skin=SKIN_D * problem.diameter, **timing)
-        between = probe()
-        lmp = time_lammps(path, problem, ranks=cores, tmp=tmp, **timing)
+        commands, sample = None, None
     else:
         g = time_engine(data, POLY, threads=cores, skin=POLY.skin, make=make_poly_simulation,
                         **timing)
         g.update(sample_granmix(data, POLY, steps=POLY_SAMPLE_STEPS))
-        between = probe()
-        lmp = time_lammps(path, problem, ranks=cores, tmp=tmp,
-                          commands=lammps_commands(POLY, path, newton=POLY_NEWTON),
-                          sample=lammps_sample_run(POLY_SAMPLE_STEPS), **timing)
+        commands = lammps_commands(POLY, path, newton=POLY_NEWTON)
+        sample = lammps_sample_run(POLY_SAMPLE_STEPS)
+    before = one_way_latency_ns() if cores >= 2 else None
+    lmp = time_lammps(path, problem, ranks=cores, tmp=tmp, commands=commands, sample=sample,
+                      **timing)
     if cores >= 2:
-        g["core_to_core_ns"] = [before, between]
-        lmp["core_to_core_ns"] = [between, probe()]
+        lmp["core_to_core_ns"] = [before, one_way_latency_ns()]
     return g, lmp
 
 
@@ -295,15 +292,17 @@ def _round_ratios(results: list[dict]) -> list[str]:
     round, whatever its latency)."""
     rows = {(r["engine"], r["case"], r["round"]): r for r in results
             if r["cores"] >= 2 and "core_to_core_ns" in r}
+
+    def ns(r):
+        return "/".join("-" if v is None else f"{v:.0f}" for v in r["core_to_core_ns"])
+
     lines = []
     for (engine, case, rnd), g in rows.items():
         lmp = rows.get(("lammps", case, rnd))
-        if engine != "granmix" or lmp is None:
-            continue
-        ns = "/".join("-" if v is None else f"{v:.0f}"
-                      for v in g["core_to_core_ns"] + lmp["core_to_core_ns"][1:])
-        lines.append(f"# 2 cores case={case} round={rnd}: granmix/lammps "
-                     f"{g['rate'] / lmp['rate']:.3f} (core-to-core {ns} ns before/between/after)")
+        if engine == "granmix" and lmp is not None:
+            lines.append(f"# 2 cores case={case} round={rnd}: granmix/lammps "
+                         f"{g['rate'] / lmp['rate']:.3f} (core-to-core before/after ns: granmix "
+                         f"{ns(g)}, lammps {ns(lmp)})")
     return lines
 
 

@@ -203,3 +203,28 @@ def test_lammps_and_granmix_read_the_same_contacts():
     assert z > 1.0  # a sheared dense state: many contacts, also across the sheared boundary
     assert res["runs"][0]["Z"] == pytest.approx(z, abs=1e-12)
     assert sim.mean_contact_number() == pytest.approx(z, abs=1e-12)
+
+
+def test_core_to_core_latency_bounce_completes_or_says_why():
+    """Two threads alternate 2 x rounds writes of one cache line: the probe returns a latency
+    only if every hand-over happened (a lost write would stall one side until MAX_SPINS and
+    give None); one thread cannot bounce and says so with None. The caller's thread count is
+    left as it was."""
+    import os
+
+    import numba
+
+    from granmix.campaign.bench.latency import one_way_latency_ns
+
+    numba.set_num_threads(1)
+    try:
+        ns = one_way_latency_ns(rounds=2000, repeats=2)
+        assert numba.get_num_threads() == 1
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    if numba.config.NUMBA_NUM_THREADS < 2 or (os.cpu_count() or 1) < 2:
+        assert ns is None or ns > 0
+    else:
+        # a hand-over between two cores takes tens to hundreds of ns (30-240 measured on a
+        # cloud VM); 1 ms would mean the two threads took turns on one core
+        assert ns is not None and 1.0 < ns < 1e6

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from granmix.campaign.bench.latency import one_way_latency_ns
 from granmix.campaign.bench.problem import (
     ShearLE,
     bench_state,
@@ -99,9 +100,11 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
     """Time granmix on shear-LE from ``data``: ``warmup`` steps (compilation, first lists),
     then ``repeats`` runs of ``steps`` steps (fewer, but at least two, once ``budget_s`` seconds
     are spent). The rate is N x steps / wall of the fastest repeat (the others carry the noise
-    of a shared machine); also Z, memory and where the time goes. ``make(data, problem,
-    threads=, integrator=, skin=)`` builds the Simulation (another problem, e.g. a mixture,
-    brings its own)."""
+    of a shared machine); also Z, memory and where the time goes, and with two or more threads
+    ``core_to_core_ns``, the core-to-core latency [ns] just before and after the timed runs
+    (:mod:`granmix.campaign.bench.latency`: the rate follows it on a cloud VM).
+    ``make(data, problem, threads=, integrator=, skin=)`` builds the Simulation (another
+    problem, e.g. a mixture, brings its own)."""
     import time
     import tracemalloc
 
@@ -111,6 +114,7 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
     setup_s = time.perf_counter() - t0
     for key in sim.timings:
         sim.timings[key] = 0 * sim.timings[key]
+    latency = [one_way_latency_ns()] if threads >= 2 else []
     walls = []
     for k in range(repeats):
         if k >= 2 and sum(walls) > budget_s:
@@ -118,6 +122,8 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
         t0 = time.perf_counter()
         sim.run(steps)
         walls.append(time.perf_counter() - t0)
+    if latency:
+        latency.append(one_way_latency_ns())
     repeats = len(walls)
     n = len(data)
     timings = dict(sim.timings)
@@ -137,6 +143,8 @@ def time_engine(data: LammpsData, problem: ShearLE = ShearLE(), *, threads: int 
         "bytes_per_particle": array_bytes(sim) / n,
         "engine_bytes_per_particle": sim.memory_bytes() / n,
     }
+    if latency:
+        out["core_to_core_ns"] = latency
     if split:
         per_step = (total - timings.get("neighbour_s", 0.0)) / (repeats * steps)
         kernels = split["forces_s_per_step"] + split["integrate_s_per_step"]
@@ -235,16 +243,20 @@ def results_table(results: list[dict]):
 
     table = Table(title="shear-LE (particle-steps/s = N x steps / wall, fastest repeat)")
     for name in ("case", "engine", "N", "phi", "cores", "particle-steps/s", "Z",
-                 "B/particle", "forces", "integrate", "neighbour"):
+                 "B/particle", "forces", "integrate", "neighbour", "core-to-core ns"):
         table.add_column(name, justify="right")
 
     def pct(r, key):
         return f"{100 * r[key]:.0f} %" if key in r else "-"
+
+    def latency(r):
+        return "/".join("?" if ns is None else f"{ns:.0f}"
+                        for ns in r["core_to_core_ns"]) if "core_to_core_ns" in r else "-"
 
     for r in results:
         mem = f"{r['bytes_per_particle']:.0f}" if "bytes_per_particle" in r else "-"
         table.add_row(str(r.get("case", "")), r["engine"], str(r["n"]), f"{r['phi']:.3f}",
                       str(r.get("cores", r.get("threads"))), f"{r['rate']:.3e}",
                       f"{r['Z']:.2f}", mem, pct(r, "forces_fraction"),
-                      pct(r, "integrate_fraction"), pct(r, "neighbour_fraction"))
+                      pct(r, "integrate_fraction"), pct(r, "neighbour_fraction"), latency(r))
     return table
