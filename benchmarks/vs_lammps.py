@@ -70,7 +70,7 @@ from granmix.campaign.bench import (  # noqa: E402
     shared_state_path,
     time_engine,
 )
-from granmix.campaign.bench.latency import one_way_latency_ns  # noqa: E402
+from granmix.campaign.bench.latency import latency_text, one_way_latency_ns  # noqa: E402
 from granmix.setup.lammps_data import read_lammps_data, write_lammps_data  # noqa: E402
 
 DATA = HERE / "data"
@@ -263,8 +263,7 @@ def _line(r: dict) -> str:
     if "P_mean" in r:
         extra += f" P_contact={r['P_mean']:.1f}Pa Z_mean={r['Z_mean']:.3f}"
     if "core_to_core_ns" in r:
-        extra += " core_to_core=" + "/".join("-" if ns is None else f"{ns:.0f}"
-                                             for ns in r["core_to_core_ns"]) + "ns"
+        extra += f" core_to_core={latency_text(r['core_to_core_ns'])}ns"
     return (f"{r['engine']:<10} case={r['case']:<5} N={r['n']:<6} cores={r['cores']} "
             f"round={r.get('round', 0)} "
             f"rate={r['rate']:.3e} particle-steps/s Z={r['Z']:.2f} {extra}")
@@ -292,17 +291,14 @@ def _round_ratios(results: list[dict]) -> list[str]:
     round, whatever its latency)."""
     rows = {(r["engine"], r["case"], r["round"]): r for r in results
             if r["cores"] >= 2 and "core_to_core_ns" in r}
-
-    def ns(r):
-        return "/".join("-" if v is None else f"{v:.0f}" for v in r["core_to_core_ns"])
-
     lines = []
     for (engine, case, rnd), g in rows.items():
         lmp = rows.get(("lammps", case, rnd))
         if engine == "granmix" and lmp is not None:
             lines.append(f"# 2 cores case={case} round={rnd}: granmix/lammps "
                          f"{g['rate'] / lmp['rate']:.3f} (core-to-core before/after ns: granmix "
-                         f"{ns(g)}, lammps {ns(lmp)})")
+                         f"{latency_text(g['core_to_core_ns'])}, lammps "
+                         f"{latency_text(lmp['core_to_core_ns'])})")
     return lines
 
 

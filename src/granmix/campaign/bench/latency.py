@@ -97,3 +97,9 @@ def one_way_latency_ns(rounds: int = 200_000, repeats: int = 5) -> float | None:
         return best
     finally:
         numba.set_num_threads(previous)
+
+
+def latency_text(values) -> str:
+    """Latencies [ns] as ``"41/43"``, ``"?"`` for a probe that gave none (one thread, or the
+    bounce gave up): the form of the benchmark tables and lines."""
+    return "/".join("?" if ns is None else f"{ns:.0f}" for ns in values)

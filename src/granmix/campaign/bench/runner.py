@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from granmix.campaign.bench.latency import one_way_latency_ns
+from granmix.campaign.bench.latency import latency_text, one_way_latency_ns
 from granmix.campaign.bench.problem import (
     ShearLE,
     bench_state,
@@ -250,8 +250,7 @@ def results_table(results: list[dict]):
         return f"{100 * r[key]:.0f} %" if key in r else "-"
 
     def latency(r):
-        return "/".join("?" if ns is None else f"{ns:.0f}"
-                        for ns in r["core_to_core_ns"]) if "core_to_core_ns" in r else "-"
+        return latency_text(r["core_to_core_ns"]) if "core_to_core_ns" in r else "-"
 
     for r in results:
         mem = f"{r['bytes_per_particle']:.0f}" if "bytes_per_particle" in r else "-"
